@@ -2,8 +2,10 @@
 # Set up OpenFOAM v1912 (Debian bookworm package) so that coded fvOptions can compile:
 #   1. Debian packages (solver binaries, compiler, off-screen GL for pyvista)
 #   2. headers + wmake from Debian's source package, unpacked to $FRICOLL_PREFIX/OpenFOAM-v1912
-#   3. $FRICOLL_PREFIX/openfoam-env.json: the environment the solvers are run with
-#   4. the unprivileged account that runs coded objects (OpenFOAM refuses them as root)
+#   3. the unprivileged account that runs coded objects (OpenFOAM refuses them as root),
+#      with $HOME/runs and $HOME/cache (mode 0755)
+#   4. $FRICOLL_PREFIX/openfoam-env.json: the environment the solvers are run with
+#      (what the tree's etc/bashrc sets, plus FOAM_LIBBIN=/usr/lib), checked with simpleFoam -help
 #
 # Idempotent: every step checks its result first; a second call does no network access.
 # Environment overrides: FRICOLL_PREFIX (default /opt/fricoll), FRICOLL_USER (default fricoll).
@@ -19,7 +21,8 @@ BASHRC_ARGS=(WM_MPLIB=SYSTEMOPENMPI WM_LABEL_SIZE=32 WM_COMPILER=Gcc WM_PRECISIO
 BASE_PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin
 SRC_LIST=/etc/apt/sources.list.d/fricoll-debian-src.sources
 
-# Debian packages: solvers, the compilers used by wmake (no flex: v1912 wmake/src needs only gcc/g++), tar's bzip2, pyvista off-screen GL.
+# Debian packages: solvers, the compilers used by wmake (v1912's wmake/src Allmake builds lemon.c
+# and wmkdepend.cc: gcc + g++, no flex), bzip2 for the orig tarball, pyvista's off-screen GL.
 PACKAGES=(openfoam gcc g++ make bzip2 libegl1 libegl-mesa0 libgl1-mesa-dri)
 # Source directories whose lnInclude trees the coded templates include.
 LNINCLUDE_DIRS=(
@@ -36,6 +39,12 @@ t_start=$(date +%s.%N)
 step_start=$t_start
 IS_ROOT=0
 [ "$(id -u)" -eq 0 ] && IS_ROOT=1
+if [ "$IS_ROOT" -eq 1 ]; then
+    # serialise concurrent calls (parallel CI jobs on one machine)
+    mkdir -p /run/lock
+    exec 9>/run/lock/fricoll-setup-openfoam.lock
+    flock 9
+fi
 
 die() { echo "setup-openfoam: ERROR: $*" >&2; exit 1; }
 elapsed() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
@@ -50,7 +59,7 @@ need_root() {
 APT_UPDATED=0
 apt_update_once() {
     [ "$APT_UPDATED" -eq 1 ] && return 0
-    apt-get update -qq || die "apt-get update failed (are the Debian mirrors reachable?)"
+    apt-get update -qq >/dev/null || die "apt-get update failed (are the Debian mirrors reachable?)"
     APT_UPDATED=1
 }
 
@@ -70,6 +79,11 @@ lninclude_ok() { [ -f "$TREE/.fricoll-lninclude" ] &&
 # Write a deb-src entry copied from the existing Debian entry (URI, suites, keyring).
 ensure_deb_src() {
     [ -f "$SRC_LIST" ] && return 0
+    # an existing deb-src entry will do (a second one only makes apt warn about duplicates)
+    if grep -qsE '^Types:.*deb-src' /etc/apt/sources.list.d/*.sources ||
+       grep -qsE '^deb-src[[:space:]]' /etc/apt/sources.list /etc/apt/sources.list.d/*.list; then
+        return 0
+    fi
     local uri="" suites="" keyring="" comps="main" f=/etc/apt/sources.list.d/debian.sources
     if [ -f "$f" ]; then
         # first stanza (paragraph) of debian.sources: the main archive
@@ -104,10 +118,14 @@ tree_ok || NEED_TREE=1
 if [ "${#MISSING[@]}" -gt 0 ]; then
     need_root "Debian package(s) ${MISSING[*]}"
     # one apt-get update for both steps on a fresh machine
-    [ "$NEED_TREE" -eq 1 ] && ensure_deb_src
+    if [ "$NEED_TREE" -eq 1 ]; then ensure_deb_src; fi
     apt_update_once
-    apt-get install -y -qq --no-install-recommends "${MISSING[@]}" >/dev/null \
-        || die "apt-get install ${MISSING[*]} failed"
+    apt_log=$(mktemp)
+    if ! apt-get install -y -q --no-install-recommends "${MISSING[@]}" >"$apt_log" 2>&1; then
+        tail -n 20 "$apt_log" >&2
+        die "apt-get install ${MISSING[*]} failed"
+    fi
+    rm -f "$apt_log"
     mapfile -t STILL < <(missing_packages)
     [ "${#STILL[@]}" -eq 0 ] || die "packages still missing after apt-get install: ${STILL[*]}"
     [ -x /usr/bin/simpleFoam ] || die "/usr/bin/simpleFoam missing although package openfoam is installed"
@@ -131,6 +149,9 @@ foam_bash() {
 }
 
 status2="already present"
+sub=""   # sub-step timings
+lap() { sub+="${sub:+, }$1 $(elapsed "$lap_start")s"; lap_start=$(date +%s.%N); }
+lap_start=$(date +%s.%N)
 if ! tree_ok; then
     need_root "OpenFOAM source tree $TREE"
     mkdir -p "$PREFIX"
@@ -144,9 +165,10 @@ if ! tree_ok; then
     getent passwd _apt >/dev/null && chown _apt "$dl"
     (cd "$dl" && apt-get source -qq --download-only openfoam >/dev/null) \
         || die "apt-get source --download-only openfoam failed (deb-src entry: $SRC_LIST)"
+    lap download
     orig=$(ls "$dl"/openfoam_*.orig.tar.* 2>/dev/null | head -n1 || true)
     [ -n "$orig" ] || die "no openfoam_*.orig.tar.* in the downloaded source package"
-    stage=$PREFIX/.unpack.$$
+    stage=$PREFIX/.unpack
     rm -rf "$stage"
     mkdir -p "$stage"
     tar -xf "$orig" -C "$stage" --no-same-owner \
@@ -160,13 +182,15 @@ if ! tree_ok; then
     mv "$top" "$TREE"
     rm -rf "$stage" "$dl"
     trap - EXIT
+    lap unpack
     status2="done"
 fi
 if ! wmake_ok; then
     need_root "wmake build in $TREE"
     foam_bash 'cd "$WM_DIR/src" && ./Allmake' >"$TREE/.fricoll-wmake.log" 2>&1 \
-        || die "building wmake helpers failed (g++/make/flex missing?); see $TREE/.fricoll-wmake.log"
+        || die "building wmake helpers failed (gcc/g++/make missing?); see $TREE/.fricoll-wmake.log"
     touch "$TREE/.fricoll-wmake-built"
+    lap wmake
     status2="done"
 fi
 if ! lninclude_ok; then
@@ -177,35 +201,36 @@ if ! lninclude_ok; then
                done' "${LNINCLUDE_DIRS[@]}" >"$TREE/.fricoll-lninclude.log" 2>&1 \
         || die "wmakeLnInclude failed; see $TREE/.fricoll-lninclude.log"
     echo "${LNINCLUDE_DIRS[*]}" >"$TREE/.fricoll-lninclude"
+    lap lnInclude
     status2="done"
 fi
-report "headers + wmake ($TREE)" "$status2"
+report "headers + wmake ($TREE)" "$status2${sub:+ [$sub]}"
 
 # ---------------------------------------------------------------- 3. account (before the JSON)
 # The account is created before the environment is captured so that the user-dependent
 # variables (WM_PROJECT_USER_DIR, FOAM_USER_LIBBIN, ...) point at the account's home.
-status4="already present"
+status3="already present"
 if [ "$IS_ROOT" -eq 1 ]; then
     if ! getent passwd "$RUN_USER" >/dev/null; then
         useradd --system --user-group --home-dir "/var/lib/$RUN_USER" --no-create-home \
                 --shell /usr/sbin/nologin "$RUN_USER" || die "useradd $RUN_USER failed"
-        status4="done"
+        status3="done"
     fi
     RUN_HOME=$(getent passwd "$RUN_USER" | cut -d: -f6)
     for d in "$RUN_HOME" "$RUN_HOME/runs" "$RUN_HOME/cache"; do
         if [ ! -d "$d" ] || [ "$(stat -c '%U %a' "$d")" != "$RUN_USER 755" ]; then
             install -d -m 0755 -o "$RUN_USER" -g "$(id -gn "$RUN_USER")" "$d" \
                 || die "cannot create $d"
-            status4="done"
+            status3="done"
         fi
     done
 else
     # the environment was captured for the account if it exists, else for the caller
     getent passwd "$RUN_USER" >/dev/null || RUN_USER=$(id -un)
     RUN_HOME=$(getent passwd "$RUN_USER" | cut -d: -f6)
-    status4="skipped (not root)"
+    status3="skipped (not root)"
 fi
-report "account $RUN_USER ($RUN_HOME)" "$status4"
+report "account $RUN_USER ($RUN_HOME)" "$status3"
 
 # ---------------------------------------------------------------- 4. environment JSON
 json_escape() {  # JSON string literal of $1

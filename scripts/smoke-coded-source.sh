@@ -54,7 +54,8 @@ RUNS=${SMOKE_RUNS:-$RUN_HOME/runs}
 
 foam() {  # foam <case> <app> [args...]: run an OpenFOAM app as the account, clean environment
     local case=$1; shift
-    (cd "$case" && "${AS_USER[@]}" env -i "${ENVARGS[@]}" "$@" -case "$case")
+    # PWD must match the working directory, else OpenFOAM warns "PWD is invalid"
+    (cd "$case" && "${AS_USER[@]}" env -i "${ENVARGS[@]}" PWD="$case" "$@" -case "$case")
 }
 
 ROOT=$("${AS_USER[@]}" mktemp -d "$RUNS/smoke.XXXXXX")
@@ -63,6 +64,10 @@ cleanup() { [ "$KEEP" = 1 ] || rm -rf "$ROOT"; }
 trap cleanup EXIT
 
 # ---- case writer: make_case <dir> <myCoeff> <endTime> <layout: flat|coeffs>
+# v1912 (CodedSource.C, CodedSourceIO.C): the code context is the option's coeffs_ dictionary
+# (= <type>Coeffs sub-dictionary if present, else the option dictionary itself); codeCorrect,
+# codeAddSup and codeConstrain (old name codeSetValue) are mandatory, codeInclude, codeOptions,
+# codeLibs, code, localCode optional; "name" is read from the option dictionary itself.
 header() {
     cat <<EOF
 FoamFile
@@ -228,8 +233,7 @@ EOF
 libdir() { echo "$1/dynamicCode/platforms/$WM_OPTIONS/lib"; }
 top_ux() {  # x-velocity of the last (top) cell at the last time
     local t; t=$(ls -1 "$1" | grep -E '^[0-9.e+-]+$' | sort -g | tail -n1)
-    awk '/^internalField/{f=1; next} f && /^\(/ {n++; if (n==6) {gsub(/[()]/,""); print $1; exit}}' \
-        "$1/$t/U"
+    grep '^internalField' "$1/$t/U" | grep -o '([^()]*)' | sed -n '5{s/[()]//g;p}' | awk '{print $1}'
 }
 run_case() {  # run_case <dir> <label>: blockMesh + simpleFoam, prints timing
     local d=$1 label=$2 t0 t1
@@ -241,33 +245,44 @@ run_case() {  # run_case <dir> <label>: blockMesh + simpleFoam, prints timing
     grep -q "Creating new library\|Invoking wmake" "$d/log.simpleFoam" && compiled=yes
     printf '%-28s simpleFoam %6ss  compiled=%s  lib=%s\n' "$label" "$(dt "$t0" "$t1")" "$compiled" \
         "$(ls "$(libdir "$d")" 2>/dev/null | tr '\n' ' ')"
-    grep -h "codedSource: myCoeff" "$d/log.simpleFoam" | head -n1 | sed 's/^/    /'
+    { grep -h "codedSource: myCoeff" "$d/log.simpleFoam" || true; } | head -n1 | sed 's/^/    /'
 }
 copy_lib() { "${AS_USER[@]}" mkdir -p "$(libdir "$2")"; "${AS_USER[@]}" cp "$(libdir "$1")"/*.so "$(libdir "$2")/"; }
 
 echo "simpleFoam -dry-run: $("${AS_USER[@]}" env -i "${ENVARGS[@]}" simpleFoam -help-full 2>&1 | grep -q -- '-dry-run' && echo accepted || echo 'not an option in v1912')"
 
 # H = 1, nu = 1, body force g: u(y) = g (y - y^2/2), u(top cell centre y=0.9) = 0.495 g
-make_case "$ROOT/A" 1 20 flat
+make_case "$ROOT/A" 1 200 flat
 run_case  "$ROOT/A" "A flat, compile"
-echo "    top-cell Ux = $(top_ux "$ROOT/A")  (theory 0.495, 5 cells)"
+echo "    top-cell Ux = $(top_ux "$ROOT/A")  (5-cell FV solution 0.5; exact u(0.9) = 0.495)"
 
-make_case "$ROOT/B" 1 20 flat
+make_case "$ROOT/B" 1 200 flat
 copy_lib  "$ROOT/A" "$ROOT/B"
 run_case  "$ROOT/B" "B flat, copied .so"
 
-make_case "$ROOT/C" 2 20 flat
+make_case "$ROOT/C" 2 200 flat
 copy_lib  "$ROOT/A" "$ROOT/C"
 run_case  "$ROOT/C" "C myCoeff=2, copied .so"
-echo "    top-cell Ux = $(top_ux "$ROOT/C")  (theory 0.99)"
+echo "    top-cell Ux = $(top_ux "$ROOT/C")  (expected 1.0 = 2 x A)"
 
-make_case "$ROOT/D" 1 20 coeffs
+make_case "$ROOT/D" 1 200 coeffs
 copy_lib  "$ROOT/A" "$ROOT/D"
 run_case  "$ROOT/D" "D Coeffs subdict, copied .so"
 
 make_case "$ROOT/E" 1 0 flat
 run_case  "$ROOT/E" "E endTime 0, no .so"
-[ -d "$ROOT/E/dynamicCode" ] && echo "    endTime 0 created dynamicCode/" || echo "    endTime 0: no dynamicCode/ (fvOptions constructed, library not built)"
+if [ -d "$ROOT/E/dynamicCode" ]; then echo "    endTime 0 created dynamicCode/"
+else echo "    endTime 0: fvOptions constructed, no dynamicCode/ (library is built at the first addSup)"; fi
+
+# F: -dry-run (one time step on a simplified mesh) as a compile-only step
+make_case "$ROOT/F" 1 200 flat
+foam "$ROOT/F" blockMesh >"$ROOT/F/log.blockMesh" 2>&1 || die "blockMesh F"
+t0=$(now)
+foam "$ROOT/F" simpleFoam -dry-run >"$ROOT/F/log.dryRun" 2>&1 || { tail -n 30 "$ROOT/F/log.dryRun"; die "simpleFoam -dry-run"; }
+t1=$(now)
+printf '%-28s simpleFoam %6ss  lib=%s  times written: %s\n' "F -dry-run, no .so" "$(dt "$t0" "$t1")" \
+    "$(ls "$(libdir "$ROOT/F")" 2>/dev/null | tr '\n' ' ')" \
+    "$(ls -1 "$ROOT/F" | grep -E '^[0-9.e+-]+$' | grep -vx 0 | tr '\n' ' ')"
 
 [ "$KEEP" = 1 ] && echo "cases kept in $ROOT"
 echo "smoke: OK"

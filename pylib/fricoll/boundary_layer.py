@@ -187,8 +187,12 @@ def for_depth(p: LayerParameters, h: float) -> LayerSolution:
 def solve_for_discharge(p: LayerParameters, q: float) -> LayerSolution:
     """Solve the four coupled equations for (T0, y0, delta, h) at mass flux ``q`` [kg/(m s)].
 
-    scipy's ``root`` (hybrid Powell) works on the logarithms of the unknowns so that every
-    iterate stays positive. Raises :class:`BoundaryLayerError` when there is no root.
+    (A11) with gammadot_FC = V/delta (A20) and (A17) fix T0 and delta whatever q (A23), so with
+    y0 = h - delta the mass balance is left in h alone. Its flux rises strictly from q_min at
+    h = delta, so the root is bracketed and found by scipy's ``brentq``; the four residuals are
+    checked at the end. (A 4-unknown hybrid-Powell iteration wandered to y0 > h, where the core
+    flux (A22) is undefined, or stalled, for some valid discharges.) Raises
+    :class:`BoundaryLayerError` when there is no root.
     """
     if not (math.isfinite(q) and q > 0):
         raise BoundaryLayerError(f"discharge q = {q!r} kg/(m s): must be positive")
@@ -198,19 +202,24 @@ def solve_for_discharge(p: LayerParameters, q: float) -> LayerSolution:
             f"discharge q = {q:.6g} kg/(m s) has no root: it is at or below q_min = {q_min:.6g} "
             f"kg/(m s), the flux of a flow that is all collisional layer (delta = "
             f"{p.thickness:.4g} m); a frictional-collisional core needs more")
-    delta0 = p.thickness
-    h0 = max(q / (p.rho_p * p.phi * p.V), 2.0 * delta0)
-    x0 = np.log([p.g * math.cos(p.theta) * delta0, h0 - delta0, delta0, h0])
+    d = p.thickness
+    T0 = p.g * math.cos(p.theta) * d
 
-    def fun(x: np.ndarray) -> np.ndarray:
-        T0, y0, d, h = np.exp(x)
-        return p.residuals(T0, y0, d, h, q)
+    def excess(h: float) -> float:
+        u_fc = p.V * math.log(h / d)  # (A21)
+        return p.core_mass_flux(h - d, h) + p.layer_mass_flux(T0, d, u_fc) - q
 
-    sol = optimize.root(fun, x0, method="hybr", options={"xtol": 1e-13})
-    if not sol.success or np.max(np.abs(fun(sol.x))) > 1e-9:
+    h_hi = max(q / (p.rho_p * p.phi * p.V), 2.0 * d)
+    for _ in range(2000):
+        if excess(h_hi) >= 0:
+            break
+        h_hi *= 2.0
+    h = optimize.brentq(excess, d, h_hi, xtol=1e-15 * d, rtol=1e-15, maxiter=500)
+    y0 = h - d
+    res = p.residuals(T0, y0, d, h, q)
+    if not np.all(np.abs(res) <= 1e-9):
         raise BoundaryLayerError(f"boundary-layer equations did not converge for q = {q:.6g} "
-                                 f"kg/(m s): {sol.message}")
-    T0, y0, d, h = np.exp(sol.x)
+                                 f"kg/(m s): residuals {res}")
     return _solution(p, T0, y0, d, h)
 
 

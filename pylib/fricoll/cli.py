@@ -114,6 +114,9 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"fricoll: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # e.g. an output path (--profile) that cannot be written
+        print(f"fricoll: error: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -41,11 +41,18 @@ class SolverError(FricollError):
         self.log = log
         self.tail = tail
         self.returncode = returncode
-        status = "" if returncode is None else f" (exit status {returncode})"
-        super().__init__(
-            f"{cause}{status}\n  command: {' '.join(command)}\n  case kept at: {case}\n"
-            f"  log: {log}\n  last lines of the log:\n{_indent(tail)}"
-        )
+        super().__init__(cause)
+
+    def moved(self, case: Path) -> SolverError:
+        """The same error for a case that was copied to ``case``."""
+        log = case / self.log.name if self.log is not None else None
+        return SolverError(self.cause, self.command, case, log, self.tail, self.returncode)
+
+    def __str__(self) -> str:
+        status = "" if self.returncode is None else f" (exit status {self.returncode})"
+        return (f"{self.cause}{status}\n  command: {' '.join(self.command)}\n"
+                f"  case kept at: {self.case}\n  log: {self.log}\n"
+                f"  last lines of the log:\n{_indent(self.tail)}")
 
 
 def _indent(text: str) -> str:

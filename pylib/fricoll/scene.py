@@ -32,7 +32,7 @@ CLOSURES = ("frictional-collisional", "mu-i")
 RADIAL_DISTRIBUTIONS = ("carnahan-starling", "lun-savage")
 LINEARIZATIONS = ("newton", "picard")
 INITIAL_FIELDS = ("rest", "theory", "twice-theory")
-NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}\Z")  # \Z: no trailing newline
 
 
 @dataclass(frozen=True)
@@ -116,11 +116,11 @@ class Solver:
 
     linearization: str = "newton"  #: "newton" (tangent viscosity) or "picard" (secant)
     relaxation: float = 1.0  #: momentum equation relaxation factor
-    regularization: float = 1.0e-4  #: shear-rate floor / (V/h) for the Coulomb part [-]
-    viscosity_cap: float = 1.0e3  #: cap on granular viscosity / (V h) [-]
+    regularization: float = 1.0e-4  #: Coulomb shear-rate floor / the theory's bed shear rate [-]
+    viscosity_cap: float = 100.0  #: cap on granular viscosity / the theory's bed viscosity [-]
     initial: str = "rest"  #: initial velocity: rest, theory, twice-theory
     max_iterations: int = 2000
-    tolerance: float = 1.0e-9  #: initial-residual target of the U equation
+    tolerance: float = 1.0e-12  #: initial-residual target of the U equation
     discharge_tolerance: float = 1.0e-9  #: relative change of q between checks
 
 
@@ -230,7 +230,8 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
     },
     "boundary_layer": {
         "restitution": (_NUM, _between(0, 1, "coefficient of restitution", hi_open=False)),
-        "wall_restitution": (_NUM, _between(0, 1, "coefficient of restitution", hi_open=False)),
+        "wall_restitution": (_NUM, _between(0, 1, "coefficient of restitution; the layer's "
+                                            "energy sink f5 ~ 1 - e_w^2 (A7, A11) vanishes at 1")),
         "radial_distribution": (str, _choice(RADIAL_DISTRIBUTIONS)),
     },
     "mesh": {
@@ -242,8 +243,9 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
     "solver": {
         "linearization": (str, _choice(LINEARIZATIONS)),
         "relaxation": (_NUM, _between(0, 1, "under-relaxation factor", hi_open=False)),
-        "regularization": (_NUM, _between(0, 1, "shear-rate floor relative to V/h")),
-        "viscosity_cap": (_NUM, _between(1, 1e12, "viscosity cap relative to V h", lo_open=False)),
+        "regularization": (_NUM, _between(0, 1, "shear-rate floor relative to the bed shear rate")),
+        "viscosity_cap": (_NUM, _between(1, 1e12, "viscosity cap relative to the theory's bed "
+                                         "viscosity", lo_open=False)),
         "initial": (str, _choice(INITIAL_FIELDS)),
         "max_iterations": (int, _between(1, 10_000_000, "SIMPLE iterations", lo_open=False)),
         "tolerance": (_NUM, _between(0, 1, "residual target")),
@@ -306,7 +308,11 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
                 continue
             typ, check = spec[key]
             if typ is float and isinstance(value, int) and not isinstance(value, bool):
-                value = float(value)
+                try:
+                    value = float(value)
+                except OverflowError:
+                    bad(full, value, "a finite number", "too large for a float")
+                    continue
             if not isinstance(value, typ) or isinstance(value, bool):
                 bad(full, value, _type_name(typ), f"wrong type {type(value).__name__}")
                 continue
@@ -331,6 +337,9 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
         _check_physics(values, source, problems, warnings)
     if problems:
         raise SceneError(source, problems)
+    if "friction_coefficient" not in values["model"]:
+        defaults.append(("model.friction_coefficient",
+                         k_of(Material(**values["material"]), Model(**values["model"]))))
     scene = Scene(
         name=name,
         material=Material(**values["material"]),
@@ -440,6 +449,9 @@ def load_scene(path: str | Path) -> Scene:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise SceneError(str(p), [f"{p}: cannot read the file ({exc.strerror})"]) from None
+    except UnicodeDecodeError as exc:
+        raise SceneError(str(p), [f"{p}: cannot read the file (not UTF-8 text: {exc.reason} at "
+                                  f"byte {exc.start})"]) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -1,0 +1,1 @@
+"""OpenFOAM side of fricoll: environment, case writing, compiled-library cache, runs, results."""

@@ -1,0 +1,113 @@
+"""Run one OpenFOAM application on a case: one ``log.<app>``, a progress bar, clear failures.
+
+The application runs with the case as working directory and the environment of
+:class:`~fricoll.foam.environment.FoamEnvironment`. Each output line goes to the log and to
+an optional monitor, which may stop the run by returning a cause (divergence). A failure raises
+:class:`~fricoll.errors.SolverError` with the command, exit status and the log's tail; the case
+is left as it is. Ctrl-C stops the application, waits for it, and re-raises.
+"""
+
+from __future__ import annotations
+
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import SolverError
+from .environment import FoamEnvironment
+
+TAIL_LINES = 30
+_TIME_LINE = re.compile(r"^Time = (\S+)$")
+_FATAL = re.compile(r"FOAM FATAL|Floating point exception|Segmentation fault|sigFpe|sigSegv")
+
+Monitor = Callable[[str], str | None]
+
+
+@dataclass(frozen=True)
+class AppRun:
+    """A finished application run."""
+
+    command: list[str]
+    log: Path
+    wall_time_s: float
+    last_time: str | None  #: last ``Time = `` value seen
+    tail: str
+
+
+def run_app(env: FoamEnvironment, app: str, case: Path, args: tuple[str, ...] = (),
+            monitor: Monitor | None = None, progress_total: int | None = None,
+            log_name: str | None = None) -> AppRun:
+    """Run ``app`` on ``case``; raise SolverError on failure or when ``monitor`` objects."""
+    log = case / (log_name or f"log.{app}")
+    cmd = env.command([app, "-case", str(case), *args])
+    tail: deque[str] = deque(maxlen=TAIL_LINES)
+    bar = _progress(app, progress_total)
+    last_time: str | None = None
+    cause: str | None = None
+    t0 = time.perf_counter()
+    with log.open("w") as fh:
+        proc = subprocess.Popen(cmd, cwd=case, env={**env.env, "PWD": str(case)}, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True, bufsize=1,
+                                start_new_session=True)
+        try:
+            assert proc.stdout is not None
+            for line in proc.stdout:
+                fh.write(line)
+                line = line.rstrip("\n")
+                tail.append(line)
+                if (m := _TIME_LINE.match(line)) is not None:
+                    last_time = m.group(1)
+                    if bar is not None:
+                        bar.update(1)
+                if monitor is not None and cause is None and (cause := monitor(line)):
+                    _stop(proc)
+                    break
+            proc.wait()
+        except KeyboardInterrupt:
+            _stop(proc)
+            raise
+        finally:
+            if bar is not None:
+                bar.close()
+            if proc.poll() is None:
+                _stop(proc)
+    wall = time.perf_counter() - t0
+    text = "\n".join(tail)
+    if cause is None and proc.returncode != 0:
+        fatal = next((ln for ln in tail if _FATAL.search(ln)), None)
+        cause = f"{app} failed" + (f": {fatal.strip()}" if fatal else "")
+    if cause is None and any(_FATAL.search(ln) for ln in tail):
+        cause = f"{app} reported a fatal error"
+    if cause is not None:
+        raise SolverError(cause, cmd, case, log, text,
+                          None if proc.returncode in (None, -signal.SIGTERM) else proc.returncode)
+    return AppRun(cmd, log, wall, last_time, text)
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    """Terminate the application's process group (runuser and the solver) and wait."""
+    import os
+
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+    except ProcessLookupError:
+        return
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+
+def _progress(app: str, total: int | None):
+    if total is None or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=app, unit="it", leave=False, dynamic_ncols=True)
