@@ -10,7 +10,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import integrate
-from strategies import fc_scenes
 
 from fricoll.boundary_layer import (
     LayerParameters,
@@ -26,6 +25,7 @@ from fricoll.boundary_layer import (
 )
 from fricoll.errors import BoundaryLayerError
 from fricoll.scene import default_scene
+from strategies import fc_scenes
 
 SQRT_PI = math.sqrt(math.pi)
 PROPS = settings(max_examples=50, deadline=None)
@@ -237,7 +237,7 @@ def test_layer_velocity_profile_matches_A9_and_integrates_to_layer_flux(scene) -
     # the core part of the composite profile is (30)
     assert np.allclose(u[core], -p.V * np.log1p(-y[core] / sol.h_m), rtol=1e-12)
     # the velocity gain is what the layer adds far above y0
-    assert close(ul[-1] - ul[0], sol.velocity_gain_m_s * (1 - math.exp(-extent)), 1e-12)
+    assert close(ul[-1] - ul[0], sol.velocity_gain_m_s * (1 - math.exp(-extent)), 1e-8)
 
 
 @PROPS

@@ -9,10 +9,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import integrate
-from strategies import mu_i_scenes
 
 from fricoll.mu_i import bagnold_flow, friction, inertial_number
 from fricoll.scene import default_scene
+from strategies import mu_i_scenes
 
 PROPS = settings(max_examples=60, deadline=None)
 

@@ -8,10 +8,10 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import integrate
-from strategies import fc_scenes
 
 from fricoll import theory as th
 from fricoll.flow import ChannelFlow, channel_flow
+from strategies import fc_scenes
 
 PROPS = settings(max_examples=60, deadline=None)
 
@@ -137,7 +137,8 @@ def test_integral_of_velocity_is_discharge(scene) -> None:
     numeric = singular + V * math.log(h) * h
     assert math.isclose(numeric, f.discharge, rel_tol=1e-9)
     # plain adaptive quadrature of the profile itself agrees too
-    plain, _ = integrate.quad(lambda y: float(f.velocity(y)), 0.0, h, limit=200)
+    plain, _ = integrate.quad(lambda y: float(f.velocity(y)), 0.0, h, epsabs=0.0, epsrel=1e-10,
+                              limit=200)
     assert math.isclose(plain, f.discharge, rel_tol=1e-7)
 
 
@@ -157,7 +158,7 @@ def test_cell_means_integrate_to_discharge(scene, inner) -> None:
     assert np.all(means[:-1] <= u[1:-1] * (1 + 1e-12))
     # and equals the quadrature of u over the cell for interior cells
     for lo, hi, m in list(zip(faces[:-1], faces[1:], means, strict=True))[:-1][:5]:
-        val, _ = integrate.quad(lambda y: float(f.velocity(y)), lo, hi)
+        val, _ = integrate.quad(lambda y: float(f.velocity(y)), lo, hi, epsabs=0, epsrel=1e-12)
         assert math.isclose(val / (hi - lo), m, rel_tol=1e-8)
 
 

@@ -106,8 +106,8 @@ class BoundaryLayer:
 class Mesh:
     """1-D column of the uniform channel (blockMesh)."""
 
-    cells: int = 80  #: cells across the depth
-    grading: float = 1.0  #: top-cell height / bed-cell height (< 1 refines the free surface)
+    cells: int = 160  #: cells across the depth (default from docs/benchmarks.md)
+    grading: float = 0.2  #: top-cell height / bed-cell height (< 1 refines the free surface)
 
 
 @dataclass(frozen=True)
@@ -115,13 +115,15 @@ class Solver:
     """Numerical settings of the OpenFOAM run."""
 
     linearization: str = "newton"  #: "newton" (tangent viscosity) or "picard" (secant)
+    unidirectional: bool = True  #: project U on the downslope direction (the 1-D column)
     relaxation: float = 1.0  #: momentum equation relaxation factor
     regularization: float = 1.0e-4  #: Coulomb shear-rate floor / the theory's bed shear rate [-]
     viscosity_cap: float = 100.0  #: cap on granular viscosity / the theory's bed viscosity [-]
     initial: str = "rest"  #: initial velocity: rest, theory, twice-theory
     max_iterations: int = 2000
-    tolerance: float = 1.0e-12  #: initial-residual target of the U equation
-    discharge_tolerance: float = 1.0e-9  #: relative change of q between checks
+    tolerance: float = 1.0e-9  #: largest Ux initial residual accepted at convergence
+    discharge_tolerance: float = 1.0e-11  #: relative change of q per iteration at convergence
+    discharge_checks: int = 3  #: consecutive iterations the discharge must stay steady
 
 
 @dataclass(frozen=True)
@@ -242,6 +244,7 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
     },
     "solver": {
         "linearization": (str, _choice(LINEARIZATIONS)),
+        "unidirectional": (bool, None),
         "relaxation": (_NUM, _between(0, 1, "under-relaxation factor", hi_open=False)),
         "regularization": (_NUM, _between(0, 1, "shear-rate floor relative to the bed shear rate")),
         "viscosity_cap": (_NUM, _between(1, 1e12, "viscosity cap relative to the theory's bed "
@@ -250,6 +253,8 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
         "max_iterations": (int, _between(1, 10_000_000, "SIMPLE iterations", lo_open=False)),
         "tolerance": (_NUM, _between(0, 1, "residual target")),
         "discharge_tolerance": (_NUM, _between(0, 1, "relative discharge change")),
+        "discharge_checks": (int, _between(1, 1000, "consecutive steady iterations",
+                                           lo_open=False, hi_open=False)),
     },
 }
 _REQUIRED = {
@@ -260,7 +265,7 @@ _REQUIRED = {
 
 
 def _type_name(t: type) -> str:
-    return {float: "a number", int: "an integer", str: "a string"}[t]
+    return {float: "a number", int: "an integer", str: "a string", bool: "true or false"}[t]
 
 
 def _fmt(v: Any) -> str:
@@ -313,7 +318,7 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
                 except OverflowError:
                     bad(full, value, "a finite number", "too large for a float")
                     continue
-            if not isinstance(value, typ) or isinstance(value, bool):
+            if not isinstance(value, typ) or (isinstance(value, bool) and typ is not bool):
                 bad(full, value, _type_name(typ), f"wrong type {type(value).__name__}")
                 continue
             if typ is float and not math.isfinite(value):

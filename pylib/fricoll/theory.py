@@ -191,7 +191,7 @@ def velocity(y: ArrayLike, h: ArrayLike, V: ArrayLike) -> FloatArray:
 
 def velocity_antiderivative(y: ArrayLike, h: ArrayLike, V: ArrayLike) -> FloatArray:
     """F(y) = int_0^y u dy' = V h ((1 - s) ln(1 - s) + s), s = y/h [m^2/s]; F(h) = V h."""
-    s = _a(y) / _a(h)
+    s = np.minimum(_a(y) / _a(h), 1.0)
     return _a(V) * _a(h) * (xlogy(1.0 - s, 1.0 - s) + s)
 
 

@@ -43,11 +43,12 @@ class CodedSource:
 
     include: str
     add_sup: str
+    correct: str
 
     @property
     def sha1(self) -> str:
         h = hashlib.sha1()
-        for part in (CODE_NAME, self.include, self.add_sup):
+        for part in (CODE_NAME, self.include, self.add_sup, self.correct):
             h.update(part.encode())
             h.update(b"\0")
         return h.hexdigest()
@@ -56,7 +57,8 @@ class CodedSource:
 def coded_source() -> CodedSource:
     d = foamcase_dir() / "granularStress"
     return CodedSource(include=(d / "granularStressLaw.H").read_text(),
-                       add_sup=(d / "granularStressAddSup.C").read_text())
+                       add_sup=(d / "granularStressAddSup.C").read_text(),
+                      correct=(d / "granularStressCorrect.C").read_text())
 
 
 def _num(x: float) -> str:
@@ -85,6 +87,9 @@ def case_values(scene: Scene, code: CodedSource) -> dict[str, str]:
         "max_iterations": str(s.max_iterations),
         "column_width": _num(COLUMN_WIDTH),
         "tolerance": _num(s.tolerance),
+        "discharge_tolerance": _num(s.discharge_tolerance),
+        "discharge_checks": str(s.discharge_checks),
+        "bed_area": _num(COLUMN_WIDTH**2),
         "relaxation": _num(s.relaxation),
         "depth": _num(c.depth),
         "cells": str(scene.mesh.cells),
@@ -98,6 +103,7 @@ def case_values(scene: Scene, code: CodedSource) -> dict[str, str]:
         "code_name": CODE_NAME,
         "closure": _CLOSURE_WORDS[mod.closure],
         "linearization": s.linearization,
+        "unidirectional": "yes" if s.unidirectional else "no",
         "buoyant_density": _num(m.buoyant_density),
         "particle_density": _num(m.particle_density),
         "particle_diameter": _num(m.particle_diameter),
@@ -112,6 +118,7 @@ def case_values(scene: Scene, code: CodedSource) -> dict[str, str]:
         "viscosity_cap": _num(s.viscosity_cap * ref.bed_viscosity),
         "code_include": code.include.rstrip("\n"),
         "code_add_sup": code.add_sup.rstrip("\n"),
+        "code_correct": code.correct.rstrip("\n"),
     }
 
 

@@ -34,7 +34,7 @@ from .runner import run_app
 INTERIOR_FRACTION = 0.9  # cells with y/h <= 0.9 count as interior (the surface is singular)
 _RESIDUAL = re.compile(r"Solving for (U[xyz]), Initial residual = (\S+),")
 _DISCHARGE = re.compile(r"volIntegrate\(\S*\) of U = \((\S+) ")
-_CONVERGED = re.compile(r"SIMPLE solution converged in")
+_CONVERGED = re.compile(r"^fricoll: converged in")
 BLOW_UP_FACTOR = 1e6  # |q| above this times the theory's q: diverged
 
 
@@ -112,18 +112,18 @@ def run_scene(scene: Scene, out: Path, progress: bool = True, plot: bool = True,
                         progress_total=scene.solver.max_iterations if progress else None)
         timings["simpleFoam_s"] = solve.wall_time_s
         iterations = int(float(solve.last_time)) if solve.last_time else 0
+        last_res = monitor.residuals[-1] if monitor.residuals else math.nan
         if not monitor.converged:
             raise SolverError(
-                f"not converged: iteration limit {scene.solver.max_iterations} reached with "
-                f"U residual {monitor.residuals[-1] if monitor.residuals else float('nan'):.3g}"
-                f" > tolerance {scene.solver.tolerance:g}", solve.command, final_case,
-                final_case / "log.simpleFoam", solve.tail)
-        dq = _discharge_change(monitor.discharges)
-        if not dq <= max(scene.solver.discharge_tolerance, 1e-12):
+                f"not converged: iteration limit {scene.solver.max_iterations} reached, the "
+                f"discharge still changes by {_discharge_change(monitor.discharges):.3g} per "
+                f"iteration (tolerance {scene.solver.discharge_tolerance:g}), Ux residual "
+                f"{last_res:.3g}", solve.command, work, work / "log.simpleFoam", solve.tail)
+        if not last_res <= scene.solver.tolerance:
             raise SolverError(
-                f"not converged: residual reached but the discharge still changes by {dq:.3g} "
-                f"(relative) per iteration > {scene.solver.discharge_tolerance:g}",
-                solve.command, final_case, final_case / "log.simpleFoam", solve.tail)
+                f"not converged: the discharge is steady but the Ux residual {last_res:.3g} "
+                f"exceeds the tolerance {scene.solver.tolerance:g}", solve.command, work,
+                work / "log.simpleFoam", solve.tail)
         t = time.perf_counter()
         result = evaluate(scene, work)
         timings["read_results_s"] = time.perf_counter() - t

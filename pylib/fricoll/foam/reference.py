@@ -60,4 +60,6 @@ def graded_faces(h: float, cells: int, grading: float) -> FloatArray:
         return np.linspace(0.0, h, cells + 1)
     lam = grading ** (1.0 / (cells - 1))
     i = np.arange(cells + 1)
-    return h * (lam**i - 1.0) / (lam**cells - 1.0)
+    faces = h * (lam**i - 1.0) / (lam**cells - 1.0)
+    faces[-1] = h
+    return faces

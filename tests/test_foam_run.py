@@ -1,0 +1,159 @@
+"""Integration tests: the real OpenFOAM v1912 simpleFoam with the coded granular-stress source.
+
+Skipped on a machine without OpenFOAM, except where FRICOLL_REQUIRE_OPENFOAM=1 or CI=true: there
+a missing OpenFOAM is a failure. CI runs as root, so these tests also exercise the unprivileged
+solver account (runuser) and the copy of the case back into the output folder.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fricoll.errors import OpenFOAMNotFound, SolverError
+from fricoll.foam.environment import FoamEnvironment, find_openfoam
+from fricoll.foam.pipeline import run_scene
+from fricoll.scene import default_scene, load_scene
+
+pytestmark = pytest.mark.openfoam
+
+SCENES = Path(__file__).resolve().parents[1] / "scenes"
+# Accuracy the default settings must reach (issue 3): discharge within 0.5 % of (31), interior
+# cell values (y/h <= 0.9) within 0.5 % of the theory's cell means.
+DISCHARGE_TOL = 5e-3
+INTERIOR_TOL = 5e-3
+# The bed shear stress is fixed by the momentum balance of the column; the law evaluated on the
+# solved bed gradient must return it to round-off.
+BED_STRESS_TOL = 1e-8
+
+
+@pytest.fixture(scope="session")
+def foam() -> FoamEnvironment:
+    try:
+        return find_openfoam()
+    except OpenFOAMNotFound as exc:
+        if os.environ.get("FRICOLL_REQUIRE_OPENFOAM") == "1" or os.environ.get("CI") == "true":
+            pytest.fail(f"OpenFOAM is required here: {exc}")
+        pytest.skip(str(exc))
+
+
+def _check_accuracy(summary: dict) -> None:
+    assert summary["converged"] is True
+    assert abs(summary["discharge_rel_error"]) < DISCHARGE_TOL
+    assert summary["profile_max_rel_error_interior"] < INTERIOR_TOL
+    assert abs(summary["bed_shear_stress_rel_error"]) < BED_STRESS_TOL
+
+
+def test_default_scene_outputs_and_accuracy(foam: FoamEnvironment, tmp_path: Path) -> None:
+    out = tmp_path / "default"
+    summary = run_scene(default_scene(), out, progress=False, env=foam)
+    _check_accuracy(summary)
+    on_disk = json.loads((out / "summary.json").read_text())
+    for key in ("converged", "iterations", "wall_time_s", "compiled", "cells",
+                "discharge_foam_m2_s", "discharge_theory_m2_s", "discharge_rel_error",
+                "profile_max_rel_error_interior", "openfoam_version"):
+        assert key in on_disk
+    assert on_disk["openfoam_version"] == "v1912"
+    assert on_disk["cells"] == default_scene().mesh.cells
+    data = np.genfromtxt(out / "profile.csv", delimiter=",", names=True)
+    assert {"y_m", "u_foam_m_s", "u_theory_m_s"} <= set(data.dtype.names)
+    assert data.size == default_scene().mesh.cells
+    dy = data["y_high_m"] - data["y_low_m"]
+    assert float(np.sum(data["u_foam_m_s"] * dy)) == pytest.approx(
+        on_disk["discharge_foam_m2_s"], rel=1e-9)
+    assert (out / "profile.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    case = out / "case"
+    assert (case / "log.blockMesh").is_file() and (case / "log.simpleFoam").is_file()
+    assert (case / "scene.toml").is_file()
+    assert load_scene(case / "scene.toml").to_dict() == default_scene().to_dict()
+
+
+@pytest.mark.parametrize("name", ["dry-sand-chute.toml", "debris-flow.toml"])
+def test_other_scenes_accurate_without_compiling(foam: FoamEnvironment, tmp_path: Path,
+                                                 name: str) -> None:
+    run_scene(default_scene(), tmp_path / "warm", progress=False, plot=False, env=foam)
+    summary = run_scene(load_scene(SCENES / name), tmp_path / "run", progress=False,
+                        plot=False, env=foam)
+    _check_accuracy(summary)
+    assert summary["compiled"] is False
+
+
+def test_initial_fields_reach_the_same_answer(foam: FoamEnvironment, tmp_path: Path) -> None:
+    q = {}
+    for init in ("rest", "theory", "twice-theory"):
+        scene = default_scene().replace(solver={"initial": init})
+        q[init] = run_scene(scene, tmp_path / init, progress=False, plot=False,
+                            env=foam)["discharge_foam_m2_s"]
+    assert q["theory"] == pytest.approx(q["rest"], rel=1e-6)
+    assert q["twice-theory"] == pytest.approx(q["rest"], rel=1e-6)
+
+
+def test_diverging_configuration_raises_and_keeps_case(foam: FoamEnvironment,
+                                                       tmp_path: Path) -> None:
+    # Without the unidirectional projection the cross-stream round-off grows under the newton
+    # linearization on a graded column (see granularStressCorrect.C): a documented divergence.
+    scene = default_scene().replace(solver={"unidirectional": False}, mesh={"grading": 0.05})
+    with pytest.raises(SolverError) as info:
+        run_scene(scene, tmp_path / "div", progress=False, plot=False, env=foam)
+    err = info.value
+    assert "diverged" in err.cause
+    assert err.case == tmp_path / "div" / "case"
+    assert (err.case / "log.simpleFoam").is_file()
+    assert "Time =" in err.tail
+    assert not (tmp_path / "div" / "summary.json").exists()
+
+
+def test_iteration_limit_raises(foam: FoamEnvironment, tmp_path: Path) -> None:
+    scene = default_scene().replace(solver={"max_iterations": 3})
+    with pytest.raises(SolverError, match="iteration limit 3"):
+        run_scene(scene, tmp_path / "lim", progress=False, plot=False, env=foam)
+    assert (tmp_path / "lim" / "case" / "log.simpleFoam").is_file()
+
+
+def test_two_runs_at_once_compile_once(foam: FoamEnvironment, tmp_path: Path) -> None:
+    env = dataclasses.replace(foam, cache_root=tmp_path / "fresh-cache")
+    results: dict[int, dict] = {}
+    errors: list[BaseException] = []
+
+    def go(i: int) -> None:
+        try:
+            results[i] = run_scene(default_scene(), tmp_path / f"c{i}", progress=False,
+                                   plot=False, env=env)
+        except BaseException as exc:  # reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=go, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors
+    assert sorted(r["compiled"] for r in results.values()) == [False, True]
+    assert results[0]["discharge_foam_m2_s"] == results[1]["discharge_foam_m2_s"]
+
+
+def test_cli_run_default_and_bad_scene(foam: FoamEnvironment, tmp_path: Path) -> None:
+    exe = Path(sys.executable).with_name("fricoll")
+    out = tmp_path / "cli"
+    r = subprocess.run([str(exe), "run", "--out", str(out), "--quiet"], capture_output=True,
+                       text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert str(out) in r.stdout
+    assert json.loads((out / "summary.json").read_text())["converged"] is True
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text((SCENES / "glass-beads-water.toml").read_text().replace(
+        "slope = 25.0", "slope = 10.0"))
+    r = subprocess.run([str(exe), "run", str(bad), "--out", str(tmp_path / "bad")],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2
+    assert "immature sliding flow" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "bad").exists()  # failed before any OpenFOAM process started
