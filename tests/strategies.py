@@ -90,8 +90,7 @@ def mu_i_scene_dicts(draw: st.DrawFn) -> dict[str, Any]:
     return {
         "name": "hyp-mu-i",
         "material": mat,
-        "model": {"closure": "mu-i", "mu_s": mu_s, "mu_2": mu_2,
-                  "I_0": draw(_fraction(0.05, 1.0))},
+        "model": {"closure": "mu-i", "mu_s": mu_s, "mu_2": mu_2, "I_0": draw(_fraction(0.05, 1.0))},
         "channel": {"slope": slope, "depth": depth},
     }
 

@@ -67,8 +67,12 @@ def test_kinetic_functions_by_hand() -> None:
 # --- hand-checked layer of the default scene --------------------------------------------------
 #   D = 3 mm, phi = 0.6, rho_p = 2500, theta = 25 deg, g = 9.81, e = e_w = 0.9, h = 0.1 m,
 #   V = 0.0507108 m/s (see test_theory.py), g0 = 10.9375, f5(e_w) = 1.688337
-DEF_V = math.sqrt(9.81 * 1.5e-3 * math.cos(math.radians(25))
-                  * (math.tan(math.radians(25)) - 9 / 19 / math.sqrt(3)))
+DEF_V = math.sqrt(
+    9.81
+    * 1.5e-3
+    * math.cos(math.radians(25))
+    * (math.tan(math.radians(25)) - 9 / 19 / math.sqrt(3))
+)
 DEF_F5 = 4 * (1 - 0.81) / SQRT_PI * 10.9375 * 0.36
 # (A11) with gammadot_FC = V/delta: T0 = (D/f5 phi sin(theta) g V)^(2/3)
 #     = (0.003/1.688337 * 0.6 * 0.422618 * 9.81 * 0.0507108)^(2/3) = (2.24146e-4)^(2/3)
@@ -147,8 +151,9 @@ def test_solve_rejects_discharge_at_or_below_q_min() -> None:
 
 
 # --- properties -------------------------------------------------------------------------------
-def layer_equations(p: LayerParameters, T0: float, y0: float, delta: float, h: float,
-                    q: float) -> list[float]:
+def layer_equations(
+    p: LayerParameters, T0: float, y0: float, delta: float, h: float, q: float
+) -> list[float]:
     """The four equations written out again, relative errors."""
     e11 = (p.D / p.f5_wall * p.phi * math.sin(p.theta) * p.g * delta * (p.V / delta)) ** (2 / 3)
     e17 = T0 / (p.g * math.cos(p.theta))
@@ -168,17 +173,18 @@ def test_solution_satisfies_its_equations(scene, factor) -> None:
     res = p.residuals(sol.T0_m2_s2, sol.y0_m, sol.delta_m, sol.h_m, q)
     assert res.shape == (4,)
     assert np.all(np.abs(res) < 1e-9)
-    assert np.allclose(layer_equations(p, sol.T0_m2_s2, sol.y0_m, sol.delta_m, sol.h_m, q), 0,
-                       atol=1e-9)
+    assert np.allclose(
+        layer_equations(p, sol.T0_m2_s2, sol.y0_m, sol.delta_m, sol.h_m, q), 0, atol=1e-9
+    )
     assert close(sol.mass_flux_kg_m_s, q, 1e-9)
     # the thickness does not depend on the discharge (A23)
     assert close(sol.delta_m, p.thickness, 1e-12)
     assert sol.y0_m > 0 and sol.h_m > sol.delta_m
     # the residuals notice a wrong solution
-    assert np.max(np.abs(p.residuals(sol.T0_m2_s2, sol.y0_m, sol.delta_m, 1.01 * sol.h_m, q))) \
-        > 1e-4
-    assert np.max(np.abs(p.residuals(1.1 * sol.T0_m2_s2, sol.y0_m, sol.delta_m, sol.h_m, q))) \
-        > 1e-3
+    assert (
+        np.max(np.abs(p.residuals(sol.T0_m2_s2, sol.y0_m, sol.delta_m, 1.01 * sol.h_m, q))) > 1e-4
+    )
+    assert np.max(np.abs(p.residuals(1.1 * sol.T0_m2_s2, sol.y0_m, sol.delta_m, sol.h_m, q))) > 1e-3
 
 
 @PROPS
@@ -187,8 +193,10 @@ def test_discharge_round_trip_recovers_depth(scene) -> None:
     p = LayerParameters.from_scene(scene)
     h = scene.channel.depth
     fwd = for_depth(p, h)
-    assert np.all(np.abs(p.residuals(fwd.T0_m2_s2, fwd.y0_m, fwd.delta_m, fwd.h_m,
-                                     fwd.mass_flux_kg_m_s)) < 1e-12)
+    assert np.all(
+        np.abs(p.residuals(fwd.T0_m2_s2, fwd.y0_m, fwd.delta_m, fwd.h_m, fwd.mass_flux_kg_m_s))
+        < 1e-12
+    )
     back = solve_for_discharge(p, fwd.mass_flux_kg_m_s)
     assert close(back.h_m, h, 1e-9)
     assert close(back.y0_m, fwd.y0_m, 1e-9)
@@ -231,8 +239,14 @@ def test_layer_velocity_profile_matches_A9_and_integrates_to_layer_flux(scene) -
     q_layer = integrate.simpson(p.rho_p * phi[layer] * ul, x=yl)
     assert close(q_layer, sol.layer_mass_flux_kg_m_s, 1e-7)
     # mass flux of the core: quad of rho_p phi u over [0, y0] with u from (30)
-    q_core, _ = integrate.quad(lambda yy: p.rho_p * p.phi * -p.V * math.log1p(-yy / sol.h_m),
-                               0.0, sol.y0_m, epsabs=0.0, epsrel=1e-12, limit=500)
+    q_core, _ = integrate.quad(
+        lambda yy: p.rho_p * p.phi * -p.V * math.log1p(-yy / sol.h_m),
+        0.0,
+        sol.y0_m,
+        epsabs=0.0,
+        epsrel=1e-12,
+        limit=500,
+    )
     assert close(q_core, sol.core_mass_flux_kg_m_s, 1e-8)
     # the core part of the composite profile is (30)
     assert np.allclose(u[core], -p.V * np.log1p(-y[core] / sol.h_m), rtol=1e-12)

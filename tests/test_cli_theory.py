@@ -17,12 +17,23 @@ from fricoll.scene import Mesh, Solver, default_scene, scene_to_toml
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "scenes"
 FRICOLL = Path(sys.executable).with_name("fricoll")
-COLUMNS = ["y_m", "u_m_s", "shear_rate_1_s", "shear_stress_Pa", "effective_normal_stress_Pa",
-           "granular_pressure_Pa", "coulomb_number"]
+COLUMNS = [
+    "y_m",
+    "u_m_s",
+    "shear_rate_1_s",
+    "shear_stress_Pa",
+    "effective_normal_stress_Pa",
+    "granular_pressure_Pa",
+    "coulomb_number",
+]
 
 # glass beads in water, 25 deg, 10 cm (see test_theory.py for the arithmetic)
-GB_V = math.sqrt(9.81 * 1.5e-3 * math.cos(math.radians(25))
-                 * (math.tan(math.radians(25)) - 9 / 19 / math.sqrt(3)))  # 0.0507108 m/s
+GB_V = math.sqrt(
+    9.81
+    * 1.5e-3
+    * math.cos(math.radians(25))
+    * (math.tan(math.radians(25)) - 9 / 19 / math.sqrt(3))
+)  # 0.0507108 m/s
 
 
 def _no_nan(const: str) -> float:
@@ -55,8 +66,15 @@ def test_theory_json_in_a_real_process() -> None:
     assert res.returncode == 0, res.stderr
     assert "Traceback" not in res.stderr
     out = json.loads(res.stdout, parse_constant=_no_nan)
-    for key in ("theta1_deg", "theta2_deg", "regime", "discharge_m2_s", "mean_velocity_m_s",
-                "surface_layer_thickness_m", "defaults"):
+    for key in (
+        "theta1_deg",
+        "theta2_deg",
+        "regime",
+        "discharge_m2_s",
+        "mean_velocity_m_s",
+        "surface_layer_thickness_m",
+        "defaults",
+    ):
         assert key in out, key
     # theta1 = atan(tan30 * 9/19) = 15.2953 deg, theta2 = atan(9/19 * (2 + tan30)) = 50.6790 deg
     assert math.isclose(out["theta1_deg"], 15.29534, rel_tol=1e-6)
@@ -107,8 +125,15 @@ def test_default_scene_without_argument(capsys: pytest.CaptureFixture[str]) -> N
 @pytest.mark.parametrize("points", [2, 7, 101])
 def test_profile_csv(capsys: pytest.CaptureFixture[str], tmp_path: Path, points: int) -> None:
     csv_path = tmp_path / "sub" / "dir" / "out.csv"
-    rc, out, _ = call(capsys, "theory", str(SCENES / "glass-beads-water.toml"),
-                      "--profile", str(csv_path), "--points", str(points))
+    rc, out, _ = call(
+        capsys,
+        "theory",
+        str(SCENES / "glass-beads-water.toml"),
+        "--profile",
+        str(csv_path),
+        "--points",
+        str(points),
+    )
     assert rc == 0
     assert json.loads(out)["profile_csv"] == str(csv_path)
     with csv_path.open(newline="") as fh:
@@ -123,8 +148,9 @@ def test_profile_csv(capsys: pytest.CaptureFixture[str], tmp_path: Path, points:
         assert math.isclose(r[1], -GB_V * math.log(1 - y / 0.1), rel_tol=1e-8, abs_tol=1e-15)
         assert math.isclose(r[2], GB_V / (0.1 - y), rel_tol=1e-8)
         # tau = 1900 * 9.81 * sin 25 * (h - y); N_Co = 2500 * 0.0015/(1900 (h - y))
-        assert math.isclose(r[3], 1900 * 9.81 * math.sin(math.radians(25)) * (0.1 - y),
-                            rel_tol=1e-8)
+        assert math.isclose(
+            r[3], 1900 * 9.81 * math.sin(math.radians(25)) * (0.1 - y), rel_tol=1e-8
+        )
         assert math.isclose(r[6], 3.75 / (1900 * (0.1 - y)), rel_tol=1e-8)
         assert 0 < r[5] < r[4]
 
@@ -148,10 +174,10 @@ def test_warnings_go_to_stderr(capsys: pytest.CaptureFixture[str], tmp_path: Pat
 
 
 @pytest.mark.parametrize(
-    ("content", "pieces"),
+    ("line", "pieces"),
     [
         (None, ["cannot read the file", "No such file"]),
-        ('name = "x"\n[material\n', ["not valid TOML"]),
+        ("[material", ["not valid TOML"]),
         ("slope = 5.0", ["[channel] slope = 5.0", "immature sliding flow", "15.3", "50.68"]),
         ("depth = -1.0", ["[channel] depth = -1.0", "allowed > 0"]),
         ("particle_density = 900.0", ["particle_density = 900.0", "as light as the fluid"]),
@@ -159,19 +185,18 @@ def test_warnings_go_to_stderr(capsys: pytest.CaptureFixture[str], tmp_path: Pat
         ("wall_restitution = 1.0", ["wall_restitution = 1.0", "1 - e_w^2"]),
     ],
 )
-def test_bad_scene_exits_2_with_message(capsys: pytest.CaptureFixture[str], tmp_path: Path,
-                                        content: str | None, pieces: list[str]) -> None:
+def test_bad_scene_exits_2_with_message(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, line: str | None, pieces: list[str]
+) -> None:
+    """The default scene with one line replaced (``None``: no file at all)."""
     path = tmp_path / "bad.toml"
-    if content is not None:
-        if "=" in content and not content.startswith("name"):
-            key = content.split(" = ")[0]
-            text = scene_to_toml(default_scene())
-            lines = [f"{content}" if line.startswith(f"{key} = ") else line
-                     for line in text.splitlines()]
-            assert lines != text.splitlines()
-            path.write_text("\n".join(lines) + "\n")
-        else:
-            path.write_text(content)
+    if line is not None:
+        key = line.split(" = ")[0]
+        lines = scene_to_toml(default_scene()).splitlines()
+        hits = [i for i, old in enumerate(lines) if old.startswith(f"{key} = ") or old == f"{key}]"]
+        assert len(hits) == 1
+        lines[hits[0]] = line
+        path.write_text("\n".join(lines) + "\n")
     rc, out, err = call(capsys, "theory", str(path))
     assert rc == 2 and out == ""
     assert err.startswith("fricoll: error: ") and str(path) in err
@@ -199,8 +224,9 @@ def test_unwritable_profile_path(capsys: pytest.CaptureFixture[str], tmp_path: P
     assert "Traceback" not in err
 
 
-def test_composite_for_a_flow_thinner_than_the_layer(capsys: pytest.CaptureFixture[str],
-                                                     tmp_path: Path) -> None:
+def test_composite_for_a_flow_thinner_than_the_layer(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
     # delta = 4.15e-4 m for the glass beads; a 3e-4 m flow is a valid (warned) scene
     thin = write_scene(tmp_path / "film.toml", depth=3e-4)
     rc, out, err = call(capsys, "theory", str(thin))
@@ -212,8 +238,9 @@ def test_composite_for_a_flow_thinner_than_the_layer(capsys: pytest.CaptureFixtu
 
 
 def test_mu_i_scene_summary(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    text = scene_to_toml(default_scene()).replace('closure = "frictional-collisional"',
-                                                  'closure = "mu-i"')
+    text = scene_to_toml(default_scene()).replace(
+        'closure = "frictional-collisional"', 'closure = "mu-i"'
+    )
     text = text.replace("slope = 25.0", "slope = 14.0")
     path = tmp_path / "mu.toml"
     path.write_text(text)
@@ -222,8 +249,7 @@ def test_mu_i_scene_summary(capsys: pytest.CaptureFixture[str], tmp_path: Path) 
     s = json.loads(out, parse_constant=_no_nan)
     assert s["closure"] == "mu-i"
     # mu = (19/9) tan 14 = 0.526359, I = 0.3 * 0.146359/0.113641 = 0.386373 (test_mu_i.py)
-    assert math.isclose(s["mu_i"]["friction"], 19 / 9 * math.tan(math.radians(14)),
-                        rel_tol=1e-12)
+    assert math.isclose(s["mu_i"]["friction"], 19 / 9 * math.tan(math.radians(14)), rel_tol=1e-12)
     assert math.isclose(s["mu_i"]["inertial_number"], 0.3863727, rel_tol=1e-6)
     # 14 deg is below theta1 = 15.3 deg of the frictional-collisional law: V is NaN -> null
     assert s["regime"] == "immature sliding flow"

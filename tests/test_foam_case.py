@@ -26,7 +26,9 @@ def test_default_scene_matches_golden_case(tmp_path: Path) -> None:
     golden = _files(GOLDEN)
     assert sorted(fresh) == sorted(golden)
     for name, text in golden.items():
-        assert fresh[name] == text, f"{name} differs from the golden case (scripts/update-golden.py)"
+        assert fresh[name] == text, (
+            f"{name} differs from the golden case (scripts/update-golden.py)"
+        )
 
 
 def _coded_entries(case: Path) -> str:
@@ -61,7 +63,7 @@ def test_scene_saved_inside_case(tmp_path: Path) -> None:
 
 
 def test_scene_name_cannot_inject(tmp_path: Path) -> None:
-    data = {"name": "x; #include \"/etc/passwd\"", "material": {}, "channel": {}}
+    data = {"name": 'x; #include "/etc/passwd"', "material": {}, "channel": {}}
     with pytest.raises(ValueError, match="name"):
         parse_scene(data, "inject.toml")
 

@@ -57,9 +57,18 @@ def test_default_scene_outputs_and_accuracy(foam: FoamEnvironment, tmp_path: Pat
     summary = run_scene(default_scene(), out, progress=False, env=foam)
     _check_accuracy(summary)
     on_disk = json.loads((out / "summary.json").read_text())
-    for key in ("converged", "iterations", "wall_time_s", "compiled", "cells",
-                "discharge_foam_m2_s", "discharge_theory_m2_s", "discharge_rel_error",
-                "profile_max_rel_error_interior", "openfoam_version"):
+    for key in (
+        "converged",
+        "iterations",
+        "wall_time_s",
+        "compiled",
+        "cells",
+        "discharge_foam_m2_s",
+        "discharge_theory_m2_s",
+        "discharge_rel_error",
+        "profile_max_rel_error_interior",
+        "openfoam_version",
+    ):
         assert key in on_disk
     assert on_disk["openfoam_version"] == "v1912"
     assert on_disk["cells"] == default_scene().mesh.cells
@@ -68,7 +77,8 @@ def test_default_scene_outputs_and_accuracy(foam: FoamEnvironment, tmp_path: Pat
     assert data.size == default_scene().mesh.cells
     dy = data["y_high_m"] - data["y_low_m"]
     assert float(np.sum(data["u_foam_m_s"] * dy)) == pytest.approx(
-        on_disk["discharge_foam_m2_s"], rel=1e-9)
+        on_disk["discharge_foam_m2_s"], rel=1e-9
+    )
     assert (out / "profile.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     case = out / "case"
     assert (case / "log.blockMesh").is_file() and (case / "log.simpleFoam").is_file()
@@ -77,11 +87,13 @@ def test_default_scene_outputs_and_accuracy(foam: FoamEnvironment, tmp_path: Pat
 
 
 @pytest.mark.parametrize("name", ["dry-sand-chute.toml", "debris-flow.toml"])
-def test_other_scenes_accurate_without_compiling(foam: FoamEnvironment, tmp_path: Path,
-                                                 name: str) -> None:
+def test_other_scenes_accurate_without_compiling(
+    foam: FoamEnvironment, tmp_path: Path, name: str
+) -> None:
     run_scene(default_scene(), tmp_path / "warm", progress=False, plot=False, env=foam)
-    summary = run_scene(load_scene(SCENES / name), tmp_path / "run", progress=False,
-                        plot=False, env=foam)
+    summary = run_scene(
+        load_scene(SCENES / name), tmp_path / "run", progress=False, plot=False, env=foam
+    )
     _check_accuracy(summary)
     assert summary["compiled"] is False
 
@@ -90,14 +102,16 @@ def test_initial_fields_reach_the_same_answer(foam: FoamEnvironment, tmp_path: P
     q = {}
     for init in ("rest", "theory", "twice-theory"):
         scene = default_scene().replace(solver={"initial": init})
-        q[init] = run_scene(scene, tmp_path / init, progress=False, plot=False,
-                            env=foam)["discharge_foam_m2_s"]
+        q[init] = run_scene(scene, tmp_path / init, progress=False, plot=False, env=foam)[
+            "discharge_foam_m2_s"
+        ]
     assert q["theory"] == pytest.approx(q["rest"], rel=1e-6)
     assert q["twice-theory"] == pytest.approx(q["rest"], rel=1e-6)
 
 
-def test_diverging_configuration_raises_and_keeps_case(foam: FoamEnvironment,
-                                                       tmp_path: Path) -> None:
+def test_diverging_configuration_raises_and_keeps_case(
+    foam: FoamEnvironment, tmp_path: Path
+) -> None:
     # Without the unidirectional projection the cross-stream round-off grows under the newton
     # linearization on a graded column (see granularStressCorrect.C): a documented divergence.
     scene = default_scene().replace(solver={"unidirectional": False}, mesh={"grading": 0.05})
@@ -125,8 +139,9 @@ def test_two_runs_at_once_compile_once(foam: FoamEnvironment, tmp_path: Path) ->
 
     def go(i: int) -> None:
         try:
-            results[i] = run_scene(default_scene(), tmp_path / f"c{i}", progress=False,
-                                   plot=False, env=env)
+            results[i] = run_scene(
+                default_scene(), tmp_path / f"c{i}", progress=False, plot=False, env=env
+            )
         except BaseException as exc:  # reported below
             errors.append(exc)
 
@@ -143,17 +158,23 @@ def test_two_runs_at_once_compile_once(foam: FoamEnvironment, tmp_path: Path) ->
 def test_cli_run_default_and_bad_scene(foam: FoamEnvironment, tmp_path: Path) -> None:
     exe = Path(sys.executable).with_name("fricoll")
     out = tmp_path / "cli"
-    r = subprocess.run([str(exe), "run", "--out", str(out), "--quiet"], capture_output=True,
-                       text=True, timeout=600)
+    r = subprocess.run(
+        [str(exe), "run", "--out", str(out), "--quiet"], capture_output=True, text=True, timeout=600
+    )
     assert r.returncode == 0, r.stderr
     assert str(out) in r.stdout
     assert json.loads((out / "summary.json").read_text())["converged"] is True
 
     bad = tmp_path / "bad.toml"
-    bad.write_text((SCENES / "glass-beads-water.toml").read_text().replace(
-        "slope = 25.0", "slope = 10.0"))
-    r = subprocess.run([str(exe), "run", str(bad), "--out", str(tmp_path / "bad")],
-                       capture_output=True, text=True, timeout=60)
+    bad.write_text(
+        (SCENES / "glass-beads-water.toml").read_text().replace("slope = 25.0", "slope = 10.0")
+    )
+    r = subprocess.run(
+        [str(exe), "run", str(bad), "--out", str(tmp_path / "bad")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 2
     assert "immature sliding flow" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "bad").exists()  # failed before any OpenFOAM process started

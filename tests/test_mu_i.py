@@ -73,8 +73,11 @@ def test_inverse_of_friction(scene) -> None:
     assert b.inertial_number > 0
     assert close(friction(b.inertial_number, m.mu_s, m.mu_2, m.I_0), b.friction, 1e-12)
     mus = np.linspace(m.mu_s, m.mu_2, 12)[1:-1]
-    assert np.allclose(friction(inertial_number(mus, m.mu_s, m.mu_2, m.I_0), m.mu_s, m.mu_2,
-                                m.I_0), mus, rtol=1e-12)
+    assert np.allclose(
+        friction(inertial_number(mus, m.mu_s, m.mu_2, m.I_0), m.mu_s, m.mu_2, m.I_0),
+        mus,
+        rtol=1e-12,
+    )
 
 
 @PROPS

@@ -92,8 +92,7 @@ def test_glass_beads_profile_at_depth() -> None:
     # p (32) = g (h-y) cos (rho' - A^2 C (rho tan(theta) - k rho'))
     #        = 9.81 * 0.05 * 0.906308 * (900 - 0.5 * (1900 * 0.466308 - 0.577350 * 900))
     #        = 0.444544 * (900 - 0.5 * (885.985 - 519.615)) = 0.444544 * 716.815 = 318.656 Pa
-    p_hand = G * 0.05 * math.cos(GB_TH) * (
-        900 - 0.5 * (1900 * math.tan(GB_TH) - GB_K * 900))
+    p_hand = G * 0.05 * math.cos(GB_TH) * (900 - 0.5 * (1900 * math.tan(GB_TH) - GB_K * 900))
     assert close(prof.granular_pressure_Pa[1], p_hand)
     assert close(prof.granular_pressure_Pa[1], 318.6559, 1e-6)
     # N_Co(y) = rho_p R / (rho (h - y)) = 2500 * 0.0015 / (1900 * 0.05) = 3.75/95 = 0.0394737
@@ -101,8 +100,9 @@ def test_glass_beads_profile_at_depth() -> None:
     # the frictional and collisional parts add up to sigma' (25):
     # sigma' - p = rho_p R^2 K1 gammadot^2 = C rho (h-y) V^2 / R
     collisional = 0.5 * 1900 * 0.05 * GB_V**2 / 1.5e-3
-    assert close(prof.effective_normal_stress_Pa[1] - prof.granular_pressure_Pa[1], collisional,
-                 1e-9)
+    assert close(
+        prof.effective_normal_stress_Pa[1] - prof.granular_pressure_Pa[1], collisional, 1e-9
+    )
 
 
 # --- scene 2: dry sand in air, 34 deg, 5 cm (scenes/dry-sand-chute.toml) ----------------------
@@ -171,8 +171,12 @@ def test_densities() -> None:
     assert float(th.buoyant_density(0.6, 2500, 1000)) == 900.0
     # rho - rho' = rho_f for any phi
     phi = np.linspace(0.1, 0.6, 6)
-    assert np.allclose(th.mixture_density(phi, 2500, 1000) - th.buoyant_density(phi, 2500, 1000),
-                       1000.0, rtol=0, atol=1e-9)
+    assert np.allclose(
+        th.mixture_density(phi, 2500, 1000) - th.buoyant_density(phi, 2500, 1000),
+        1000.0,
+        rtol=0,
+        atol=1e-9,
+    )
 
 
 def test_closure_coefficients() -> None:
@@ -208,8 +212,9 @@ def test_stresses_in_the_channel() -> None:
     t = math.radians(30)
     assert close(th.shear_stress(0.2, 0.5, 2000, 10, t), 2000 * 10 * 0.5 * 0.3)
     assert close(th.normal_stress(0.2, 0.5, 2000, 10, t), 2000 * 10 * math.sqrt(3) / 2 * 0.3)
-    assert close(th.effective_normal_stress(0.2, 0.5, 1000, 10, t),
-                 1000 * 10 * math.sqrt(3) / 2 * 0.3)
+    assert close(
+        th.effective_normal_stress(0.2, 0.5, 1000, 10, t), 1000 * 10 * math.sqrt(3) / 2 * 0.3
+    )
     assert close(th.overburden(0.2, 0.5, 2000, 10), 6000.0)
 
 
@@ -254,8 +259,9 @@ def test_classify_regime_vectorised() -> None:
     assert out.shape == slopes_deg.shape
     assert list(out) == expect
     # the same answer one slope at a time
-    assert [str(th.classify_regime(math.radians(s), GB_TAN1, GB_TAN2)) for s in slopes_deg] \
-        == expect
+    assert [
+        str(th.classify_regime(math.radians(s), GB_TAN1, GB_TAN2)) for s in slopes_deg
+    ] == expect
     # exactly at theta1 the flow does not shear yet, exactly at theta2 it still does
     assert str(th.classify_regime(math.atan(0.25), 0.25, 1.0)) == "immature sliding flow"
     assert str(th.classify_regime(math.atan(1.0), 0.25, 1.0)) == "frictional-collisional"
@@ -279,10 +285,11 @@ def test_functions_vectorised_over_slope_depth_and_y() -> None:
             assert close(u[i, j], -V[1] * math.log(1 - y[i, 0] / depths[j]), 1e-12)
     p = th.granular_pressure(y, 0.1, G, slopes[None, :], GB_RHO, GB_RHO_B, 1.0, 0.5, k)
     assert p.shape == (3, 3)
-    assert close(p[1, 1], G * 0.09 * math.cos(slopes[1])
-                 * (900 - 0.5 * (1900 * math.tan(slopes[1]) - k * 900)))
-    g27 = th.shear_rate_from_momentum(y, 0.1, 2500, GB_RHO, GB_RHO_B, R, G, slopes[None, :],
-                                      1.0, k)
+    assert close(
+        p[1, 1],
+        G * 0.09 * math.cos(slopes[1]) * (900 - 0.5 * (1900 * math.tan(slopes[1]) - k * 900)),
+    )
+    g27 = th.shear_rate_from_momentum(y, 0.1, 2500, GB_RHO, GB_RHO_B, R, G, slopes[None, :], 1.0, k)
     assert g27.shape == (3, 3)
     assert np.allclose(g27, V[None, :] / (0.1 - y), rtol=1e-12)
 

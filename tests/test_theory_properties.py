@@ -67,8 +67,13 @@ def test_dissipation_uniform_and_equal_to_pi(scene) -> None:
     assert np.allclose(power, power[0], rtol=1e-5)
     assert np.allclose(power, f.dissipation, rtol=1e-5)
     # Pi = A rho g sin(theta) sqrt(R g cos(theta) (tan(theta) - k rho'/rho)) (29), by hand
-    pi_hand = f.A * f.rho * f.g * math.sin(f.theta) * math.sqrt(
-        f.R * f.g * math.cos(f.theta) * (math.tan(f.theta) - f.k * f.rho_b / f.rho))
+    pi_hand = (
+        f.A
+        * f.rho
+        * f.g
+        * math.sin(f.theta)
+        * math.sqrt(f.R * f.g * math.cos(f.theta) * (math.tan(f.theta) - f.k * f.rho_b / f.rho))
+    )
     assert math.isclose(f.dissipation, pi_hand, rel_tol=1e-12)
 
 
@@ -78,8 +83,7 @@ def test_shear_rates_27_and_28_agree(scene) -> None:
     f = channel_flow(scene)
     y = depths(f)
     g27 = th.shear_rate_from_dissipation(y, f.h, f.dissipation, f.rho, f.g, f.theta)
-    g28 = th.shear_rate_from_momentum(y, f.h, f.rho_p, f.rho, f.rho_b, f.R, f.g, f.theta,
-                                      f.A, f.k)
+    g28 = th.shear_rate_from_momentum(y, f.h, f.rho_p, f.rho, f.rho_b, f.R, f.g, f.theta, f.A, f.k)
     assert np.all(np.isfinite(g28)) and np.all(g28 > 0)
     assert np.allclose(g27, g28, rtol=1e-10, atol=0)
     # the momentum equations (25) hold with K1, K2 of the closure at every depth
@@ -89,8 +93,7 @@ def test_shear_rates_27_and_28_agree(scene) -> None:
     sigma = th.effective_normal_stress(y, f.h, f.rho_b, f.g, f.theta)
     tau = f.shear_stress(y)
     assert np.allclose(p + coll * th.k1(n_co, f.C, f.rho_p, f.rho), sigma, rtol=1e-9)
-    assert np.allclose(f.k * p + coll * th.k2(n_co, f.A, f.C, f.k, f.rho_p, f.rho), tau,
-                       rtol=1e-9)
+    assert np.allclose(f.k * p + coll * th.k2(n_co, f.A, f.C, f.k, f.rho_p, f.rho), tau, rtol=1e-9)
 
 
 @PROPS
@@ -136,9 +139,18 @@ def test_integral_of_velocity_is_discharge(scene) -> None:
     singular, _ = integrate.quad(lambda _y: -V, 0.0, h, weight="alg-logb", wvar=(0.0, 0.0))
     numeric = singular + V * math.log(h) * h
     assert math.isclose(numeric, f.discharge, rel_tol=1e-9)
+
+    # the code's own profile, singularity removed by y = h (1 - e^-t), dy = h e^-t dt
+    # (the tail t > 30 carries e^-30 (1 + 30) ~ 3e-12 of q)
+    def integrand(t: float) -> float:
+        return float(f.velocity(-h * math.expm1(-t))) * h * math.exp(-t)
+
+    subst, _ = integrate.quad(integrand, 0.0, 30.0, epsabs=0.0, epsrel=1e-12, limit=200)
+    assert math.isclose(subst, f.discharge, rel_tol=1e-9)
     # plain adaptive quadrature of the profile itself agrees too
-    plain, _ = integrate.quad(lambda y: float(f.velocity(y)), 0.0, h, epsabs=0.0, epsrel=1e-10,
-                              limit=200)
+    plain, _ = integrate.quad(
+        lambda y: float(f.velocity(y)), 0.0, h, epsabs=0.0, epsrel=1e-10, limit=200
+    )
     assert math.isclose(plain, f.discharge, rel_tol=1e-7)
 
 
@@ -170,11 +182,17 @@ def test_profile_columns_are_consistent(scene, n) -> None:
     f = channel_flow(scene)
     prof = f.profile(profile_points(f.h, n))
     cols = prof.columns()
-    assert list(cols) == ["y_m", "u_m_s", "shear_rate_1_s", "shear_stress_Pa",
-                          "effective_normal_stress_Pa", "granular_pressure_Pa", "coulomb_number"]
+    assert list(cols) == [
+        "y_m",
+        "u_m_s",
+        "shear_rate_1_s",
+        "shear_stress_Pa",
+        "effective_normal_stress_Pa",
+        "granular_pressure_Pa",
+        "coulomb_number",
+    ]
     assert all(v.shape == (n,) for v in cols.values())
     assert all(np.all(np.isfinite(v)) for v in cols.values())
     assert np.allclose(prof.shear_rate_1_s, f.velocity_scale / (f.h - prof.y_m), rtol=1e-12)
     # N_Co(y) (h - y) is uniform (after eq 25)
-    assert np.allclose(prof.coulomb_number * (f.h - prof.y_m), f.rho_p * f.R / f.rho,
-                       rtol=1e-12)
+    assert np.allclose(prof.coulomb_number * (f.h - prof.y_m), f.rho_p * f.R / f.rho, rtol=1e-12)

@@ -32,8 +32,9 @@ from .theory import FloatArray
 SQRT_PI = math.sqrt(math.pi)
 
 
-def radial_distribution(phi: ArrayLike, name: str = "carnahan-starling",
-                        phi_max: float = 0.635) -> FloatArray:
+def radial_distribution(
+    phi: ArrayLike, name: str = "carnahan-starling", phi_max: float = 0.635
+) -> FloatArray:
     """Radial distribution function at contact g0(phi) [-].
 
     ``carnahan-starling``: g0 = (1 - phi/2)/(1 - phi)^3, exact for hard-sphere gases at low phi,
@@ -62,8 +63,12 @@ def f2(phi: ArrayLike, e: float, g0: ArrayLike) -> FloatArray:
 def f3(phi: ArrayLike, e: float, g0: ArrayLike) -> FloatArray:
     """Conductivity function of the energy flux Q (A5)."""
     phi = np.asarray(phi, dtype=float)
-    return (2.0 * SQRT_PI / ((19.0 - 15.0 * e) * (1.0 + e))
-            * (1.0 / np.asarray(g0) + 0.75 * phi * (1 + e) ** 2 * (2 * e + 0.5)))
+    return (
+        2.0
+        * SQRT_PI
+        / ((19.0 - 15.0 * e) * (1.0 + e))
+        * (1.0 / np.asarray(g0) + 0.75 * phi * (1 + e) ** 2 * (2 * e + 0.5))
+    )
 
 
 def f5(phi: ArrayLike, e: float, g0: ArrayLike) -> FloatArray:
@@ -94,11 +99,19 @@ class LayerParameters:
         m, bl = scene.material, scene.boundary_layer
         flow = channel_flow(scene)
         return cls(
-            D=m.particle_diameter, phi=m.solid_fraction, rho_p=m.particle_density,
-            g=scene.channel.gravity, theta=scene.channel.theta, V=flow.velocity_scale,
-            e=bl.restitution, e_w=bl.wall_restitution,
-            g0=float(radial_distribution(m.solid_fraction, bl.radial_distribution,
-                                         m.random_close_packing)),
+            D=m.particle_diameter,
+            phi=m.solid_fraction,
+            rho_p=m.particle_density,
+            g=scene.channel.gravity,
+            theta=scene.channel.theta,
+            V=flow.velocity_scale,
+            e=bl.restitution,
+            e_w=bl.wall_restitution,
+            g0=float(
+                radial_distribution(
+                    m.solid_fraction, bl.radial_distribution, m.random_close_packing
+                )
+            ),
         )
 
     @property
@@ -108,19 +121,30 @@ class LayerParameters:
     def surface_temperature(self, delta: float) -> float:
         """T0 (A11) with gammadot_FC = V/delta (A20) [m^2/s^2]."""
         shear_rate = self.V / delta
-        return (self.D / self.f5_wall * self.phi * math.sin(self.theta) * self.g * delta
-                * shear_rate) ** (2.0 / 3.0)
+        return (
+            self.D / self.f5_wall * self.phi * math.sin(self.theta) * self.g * delta * shear_rate
+        ) ** (2.0 / 3.0)
 
     @property
     def thickness(self) -> float:
         """delta (A23) [m]: independent of the discharge."""
-        return ((self.D * self.V) ** (2 / 3) * (self.phi * math.sin(self.theta) / self.f5_wall)
-                ** (2 / 3) / (self.g ** (1 / 3) * math.cos(self.theta)))
+        return (
+            (self.D * self.V) ** (2 / 3)
+            * (self.phi * math.sin(self.theta) / self.f5_wall) ** (2 / 3)
+            / (self.g ** (1 / 3) * math.cos(self.theta))
+        )
 
     def velocity_gain(self, T0: float, delta: float) -> float:
         """u(inf) - u_FC across the layer, from (A9) with f1 = phi [m/s] (corrected A18)."""
-        return ((14.0 - 6.0 * self.e) / SQRT_PI * math.tan(self.theta) * self.phi
-                * math.sqrt(T0) * delta / self.D)
+        return (
+            (14.0 - 6.0 * self.e)
+            / SQRT_PI
+            * math.tan(self.theta)
+            * self.phi
+            * math.sqrt(T0)
+            * delta
+            / self.D
+        )
 
     def core_mass_flux(self, y0: float, h: float) -> float:
         """q_FC = rho_p phi V h (1 - d/h + (d/h) ln(d/h)), d = h - y0 [kg/(m s)] (corrected A22)."""
@@ -135,12 +159,14 @@ class LayerParameters:
         """The four equations (A11, A17, h = y0 + delta, mass balance), scaled to O(1)."""
         u_fc = self.V * math.log(h / delta)  # (A21)
         scale_t = self.g * math.cos(self.theta) * self.thickness
-        return np.array([
-            (T0 - self.surface_temperature(delta)) / scale_t,
-            (delta - T0 / (self.g * math.cos(self.theta))) / self.thickness,
-            (h - y0 - delta) / h,
-            (q - self.core_mass_flux(y0, h) - self.layer_mass_flux(T0, delta, u_fc)) / q,
-        ])
+        return np.array(
+            [
+                (T0 - self.surface_temperature(delta)) / scale_t,
+                (delta - T0 / (self.g * math.cos(self.theta))) / self.thickness,
+                (h - y0 - delta) / h,
+                (q - self.core_mass_flux(y0, h) - self.layer_mass_flux(T0, delta, u_fc)) / q,
+            ]
+        )
 
 
 @dataclass(frozen=True)
@@ -163,8 +189,16 @@ class LayerSolution:
 
 def _solution(p: LayerParameters, T0: float, y0: float, delta: float, h: float) -> LayerSolution:
     u_fc = p.V * math.log(h / delta)
-    return LayerSolution(T0, delta, y0, h, u_fc, p.velocity_gain(T0, delta),
-                         p.core_mass_flux(y0, h), p.layer_mass_flux(T0, delta, u_fc))
+    return LayerSolution(
+        T0,
+        delta,
+        y0,
+        h,
+        u_fc,
+        p.velocity_gain(T0, delta),
+        p.core_mass_flux(y0, h),
+        p.layer_mass_flux(T0, delta, u_fc),
+    )
 
 
 def minimum_mass_flux(p: LayerParameters) -> float:
@@ -180,7 +214,8 @@ def for_depth(p: LayerParameters, h: float) -> LayerSolution:
     if not h > delta:
         raise BoundaryLayerError(
             f"depth h = {h:g} m is not larger than the collisional layer delta = {delta:.4g} m: "
-            "no frictional-collisional core")
+            "no frictional-collisional core"
+        )
     return _solution(p, p.g * math.cos(p.theta) * delta, h - delta, delta, h)
 
 
@@ -201,7 +236,8 @@ def solve_for_discharge(p: LayerParameters, q: float) -> LayerSolution:
         raise BoundaryLayerError(
             f"discharge q = {q:.6g} kg/(m s) has no root: it is at or below q_min = {q_min:.6g} "
             f"kg/(m s), the flux of a flow that is all collisional layer (delta = "
-            f"{p.thickness:.4g} m); a frictional-collisional core needs more")
+            f"{p.thickness:.4g} m); a frictional-collisional core needs more"
+        )
     d = p.thickness
     T0 = p.g * math.cos(p.theta) * d
 
@@ -218,8 +254,9 @@ def solve_for_discharge(p: LayerParameters, q: float) -> LayerSolution:
     y0 = h - d
     res = p.residuals(T0, y0, d, h, q)
     if not np.all(np.abs(res) <= 1e-9):
-        raise BoundaryLayerError(f"boundary-layer equations did not converge for q = {q:.6g} "
-                                 f"kg/(m s): residuals {res}")
+        raise BoundaryLayerError(
+            f"boundary-layer equations did not converge for q = {q:.6g} kg/(m s): residuals {res}"
+        )
     return _solution(p, T0, y0, d, h)
 
 
@@ -233,8 +270,9 @@ class CompositeProfile:
     in_layer: np.ndarray  #: bool
 
 
-def composite_profile(p: LayerParameters, sol: LayerSolution, n: int = 200,
-                      layer_extent: float = 6.0) -> CompositeProfile:
+def composite_profile(
+    p: LayerParameters, sol: LayerSolution, n: int = 200, layer_extent: float = 6.0
+) -> CompositeProfile:
     """Velocity and solid fraction from the bed to y0 + layer_extent * delta."""
     y_core = np.linspace(0.0, sol.y0_m, n, endpoint=False)
     y_layer = sol.y0_m + np.linspace(0.0, layer_extent * sol.delta_m, n)

@@ -68,8 +68,9 @@ def _write_composite(scene: Scene, path: Path, points: int) -> Path:
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["y_m", "u_m_s", "solid_fraction", "region"])
-        for y, u, phi, layer in zip(prof.y_m, prof.u_m_s, prof.solid_fraction, prof.in_layer,
-                                    strict=True):
+        for y, u, phi, layer in zip(
+            prof.y_m, prof.u_m_s, prof.solid_fraction, prof.in_layer, strict=True
+        ):
             w.writerow([f"{y:.10g}", f"{u:.10g}", f"{phi:.10g}", "layer" if layer else "core"])
     return path
 
@@ -87,8 +88,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("scene", nargs="?", help="scene TOML file (default: the embedded scene)")
     t.add_argument("--json", action="store_true", help="JSON output (the default and only format)")
     t.add_argument("--profile", metavar="CSV", help="also write the depth profile to CSV")
-    t.add_argument("--composite", metavar="CSV",
-                   help="also write the core + collisional-layer profile to CSV")
+    t.add_argument(
+        "--composite", metavar="CSV", help="also write the core + collisional-layer profile to CSV"
+    )
     t.add_argument("--points", type=int, default=101, help="points in the profile (default 101)")
     t.set_defaults(func=cmd_theory)
 

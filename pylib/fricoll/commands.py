@@ -26,15 +26,23 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.json:
         print(dumps(summary))
     else:
-        print(f"{scene.name}: converged in {summary['iterations']} iterations, "
-              f"{summary['wall_time_s']:.2f} s (compiled: {summary['compiled']})")
-        print(f"  discharge  OpenFOAM {summary['discharge_foam_m2_s']:.6g} m^2/s, theory "
-              f"{summary['discharge_theory_m2_s']:.6g} m^2/s, error "
-              f"{100 * summary['discharge_rel_error']:+.4f} %")
-        print(f"  interior profile max error {100 * summary['profile_max_rel_error_interior']:.4f}"
-              f" %, bed shear stress error {100 * summary['bed_shear_stress_rel_error']:+.4f} %")
-        print(f"  results in {out}/ (case/, profile.csv, summary.json"
-              f"{'' if args.no_plot else ', profile.png'})")
+        print(
+            f"{scene.name}: converged in {summary['iterations']} iterations, "
+            f"{summary['wall_time_s']:.2f} s (compiled: {summary['compiled']})"
+        )
+        print(
+            f"  discharge  OpenFOAM {summary['discharge_foam_m2_s']:.6g} m^2/s, theory "
+            f"{summary['discharge_theory_m2_s']:.6g} m^2/s, error "
+            f"{100 * summary['discharge_rel_error']:+.4f} %"
+        )
+        print(
+            f"  interior profile max error {100 * summary['profile_max_rel_error_interior']:.4f}"
+            f" %, bed shear stress error {100 * summary['bed_shear_stress_rel_error']:+.4f} %"
+        )
+        print(
+            f"  results in {out}/ (case/, profile.csv, summary.json"
+            f"{'' if args.no_plot else ', profile.png'})"
+        )
     return 0
 
 
@@ -43,9 +51,18 @@ def cmd_doctor(args: argparse.Namespace) -> int:
     from .foam.environment import find_openfoam
 
     env = find_openfoam()
-    print(dumps({"openfoam_version": env.version, "wm_options": env.wm_options,
-                 "WM_PROJECT_DIR": env.env["WM_PROJECT_DIR"], "solver_account": env.account,
-                 "work_root": str(env.work_root), "cache_root": str(env.cache_root)}))
+    print(
+        dumps(
+            {
+                "openfoam_version": env.version,
+                "wm_options": env.wm_options,
+                "WM_PROJECT_DIR": env.env["WM_PROJECT_DIR"],
+                "solver_account": env.account,
+                "work_root": str(env.work_root),
+                "cache_root": str(env.cache_root),
+            }
+        )
+    )
     return 0
 
 

@@ -33,8 +33,15 @@ class OpenFOAMNotFound(FricollError):
 class SolverError(FricollError):
     """An OpenFOAM application failed or diverged; the case directory is kept."""
 
-    def __init__(self, cause: str, command: list[str], case: Path, log: Path | None, tail: str,
-                 returncode: int | None = None):
+    def __init__(
+        self,
+        cause: str,
+        command: list[str],
+        case: Path,
+        log: Path | None,
+        tail: str,
+        returncode: int | None = None,
+    ):
         self.cause = cause
         self.command = command
         self.case = case
@@ -50,11 +57,12 @@ class SolverError(FricollError):
 
     def __str__(self) -> str:
         status = "" if self.returncode is None else f" (exit status {self.returncode})"
-        return (f"{self.cause}{status}\n  command: {' '.join(self.command)}\n"
-                f"  case kept at: {self.case}\n  log: {self.log}\n"
-                f"  last lines of the log:\n{_indent(self.tail)}")
+        return (
+            f"{self.cause}{status}\n  command: {' '.join(self.command)}\n"
+            f"  case kept at: {self.case}\n  log: {self.log}\n"
+            f"  last lines of the log:\n{_indent(self.tail)}"
+        )
 
 
 def _indent(text: str) -> str:
     return "\n".join("    " + line for line in text.rstrip().splitlines())
-

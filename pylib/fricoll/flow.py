@@ -72,8 +72,9 @@ class ChannelFlow:
 
     def shear_rate(self, y: ArrayLike) -> FloatArray:
         """(27) [1/s]."""
-        return th.shear_rate_from_dissipation(y, self.h, self.dissipation, self.rho, self.g,
-                                              self.theta)
+        return th.shear_rate_from_dissipation(
+            y, self.h, self.dissipation, self.rho, self.g, self.theta
+        )
 
     def shear_stress(self, y: ArrayLike) -> FloatArray:
         """(23) [Pa]."""
@@ -91,10 +92,12 @@ class ChannelFlow:
             u_m_s=self.velocity(y),
             shear_rate_1_s=self.shear_rate(y),
             shear_stress_Pa=self.shear_stress(y),
-            effective_normal_stress_Pa=th.effective_normal_stress(y, self.h, self.rho_b, self.g,
-                                                                  self.theta),
-            granular_pressure_Pa=th.granular_pressure(y, self.h, self.g, self.theta, self.rho,
-                                                      self.rho_b, self.A, self.C, self.k),
+            effective_normal_stress_Pa=th.effective_normal_stress(
+                y, self.h, self.rho_b, self.g, self.theta
+            ),
+            granular_pressure_Pa=th.granular_pressure(
+                y, self.h, self.g, self.theta, self.rho, self.rho_b, self.A, self.C, self.k
+            ),
             coulomb_number=th.local_coulomb_number(y, self.h, self.rho_p, self.rho, self.R),
         )
 
@@ -110,9 +113,20 @@ def channel_flow(scene: Scene) -> ChannelFlow:
     t1r, t2r = th.critical_tangents(ratio, mod.A, mod.C, k)
     t1, t2 = math.degrees(math.atan(float(t1r))), math.degrees(math.atan(float(t2r)))
     return ChannelFlow(
-        theta=theta, h=c.depth, g=c.gravity, R=m.radius, rho_p=m.particle_density, rho=rho,
-        rho_b=rho_b, mu=m.fluid_viscosity, k=k, A=mod.A, B=float(th.collisional_constant_B(mod.A)),
-        C=mod.C, theta1_deg=t1, theta2_deg=t2,
+        theta=theta,
+        h=c.depth,
+        g=c.gravity,
+        R=m.radius,
+        rho_p=m.particle_density,
+        rho=rho,
+        rho_b=rho_b,
+        mu=m.fluid_viscosity,
+        k=k,
+        A=mod.A,
+        B=float(th.collisional_constant_B(mod.A)),
+        C=mod.C,
+        theta1_deg=t1,
+        theta2_deg=t2,
         regime=str(th.classify_regime(theta, t1r, t2r)),
         velocity_scale=V,
         dissipation=float(th.dissipation(mod.A, rho, c.gravity, theta, m.radius, k, ratio)),
@@ -125,4 +139,3 @@ def profile_points(h: float, n: int) -> FloatArray:
     if n < 2:
         raise ValueError(f"--points = {n}: need at least 2 points")
     return h * np.arange(n) / n
-

@@ -54,11 +54,21 @@ class LocalLaw:
         m, c, mod, s = scene.material, scene.channel, scene.model, scene.solver
         ref = reference(scene)
         return cls(
-            mu_i=mod.closure == "mu-i", rho=m.mixture_density, rho_b=m.buoyant_density,
-            rho_p=m.particle_density, d=m.particle_diameter, g=c.gravity,
-            cos_theta=math.cos(c.theta), sin_theta=math.sin(c.theta), h=c.depth,
-            k=scene.friction_coefficient, B=1.0 / mod.A**2, mu_s=mod.mu_s, mu_2=mod.mu_2,
-            I_0=mod.I_0, gd_reg=s.regularization * ref.bed_shear_rate,
+            mu_i=mod.closure == "mu-i",
+            rho=m.mixture_density,
+            rho_b=m.buoyant_density,
+            rho_p=m.particle_density,
+            d=m.particle_diameter,
+            g=c.gravity,
+            cos_theta=math.cos(c.theta),
+            sin_theta=math.sin(c.theta),
+            h=c.depth,
+            k=scene.friction_coefficient,
+            B=1.0 / mod.A**2,
+            mu_s=mod.mu_s,
+            mu_2=mod.mu_2,
+            I_0=mod.I_0,
+            gd_reg=s.regularization * ref.bed_shear_rate,
             nu_max=s.viscosity_cap * ref.bed_viscosity,
             nu_fluid=m.fluid_viscosity / m.mixture_density,
         )
@@ -84,7 +94,8 @@ class LocalLaw:
             safe = np.where(s > 0, s, 1.0)
             tau_over = self.mu_s * sig / r + np.where(s > 0, dm / safe, 0.0)
             dtau = self.mu_s * sig * self.gd_reg**2 / (r2 * r) + np.where(
-                s > 0, dm * gd0 / safe**2, 0.0)
+                s > 0, dm * gd0 / safe**2, 0.0
+            )
         else:
             sigma = self.rho * sig / (self.rho_b * self.cos_theta)
             b = self.B * sigma**3 / (self.rho**2 * 0.5 * self.d * self.g**3)

@@ -77,9 +77,14 @@ def bagnold_flow(scene: Scene, depth: float | None = None) -> BagnoldFlow:
     h = c.depth if depth is None else depth
     mu = m.mixture_density * math.tan(c.theta) / m.buoyant_density
     if not mod.mu_s < mu < mod.mu_2:
-        raise ValueError(f"mu = rho tan(theta)/rho' = {mu:.4g} outside (mu_s, mu_2) = "
-                         f"({mod.mu_s:g}, {mod.mu_2:g}): no steady mu(I) flow")
+        raise ValueError(
+            f"mu = rho tan(theta)/rho' = {mu:.4g} outside (mu_s, mu_2) = "
+            f"({mod.mu_s:g}, {mod.mu_2:g}): no steady mu(I) flow"
+        )
     I = float(inertial_number(mu, mod.mu_s, mod.mu_2, mod.I_0))
-    cc = I / m.particle_diameter * math.sqrt(
-        m.buoyant_density * c.gravity * math.cos(c.theta) / m.particle_density)
+    cc = (
+        I
+        / m.particle_diameter
+        * math.sqrt(m.buoyant_density * c.gravity * math.cos(c.theta) / m.particle_density)
+    )
     return BagnoldFlow(h=h, d=m.particle_diameter, friction=mu, inertial_number=I, c=cc)

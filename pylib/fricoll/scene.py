@@ -56,14 +56,16 @@ class Material:
     @property
     def mixture_density(self) -> float:
         """rho [kg/m^3]."""
-        return float(th.mixture_density(self.solid_fraction, self.particle_density,
-                                        self.fluid_density))
+        return float(
+            th.mixture_density(self.solid_fraction, self.particle_density, self.fluid_density)
+        )
 
     @property
     def buoyant_density(self) -> float:
         """rho' [kg/m^3]."""
-        return float(th.buoyant_density(self.solid_fraction, self.particle_density,
-                                        self.fluid_density))
+        return float(
+            th.buoyant_density(self.solid_fraction, self.particle_density, self.fluid_density)
+        )
 
 
 @dataclass(frozen=True)
@@ -212,8 +214,10 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
         "particle_diameter": (_NUM, _positive("a particle has a size")),
         "solid_fraction": (_NUM, None),  # checked against random_close_packing below
         "friction_angle": (_NUM, _between(0, 90, "Coulomb friction angle of a granular material")),
-        "random_close_packing": (_NUM, _between(0, 0.7405, "at most the densest sphere packing",
-                                                hi_open=False)),
+        "random_close_packing": (
+            _NUM,
+            _between(0, 0.7405, "at most the densest sphere packing", hi_open=False),
+        ),
         "percolation_threshold": (_NUM, _between(0, 0.7405, "a packing fraction")),
     },
     "model": {
@@ -232,34 +236,61 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
     },
     "boundary_layer": {
         "restitution": (_NUM, _between(0, 1, "coefficient of restitution", hi_open=False)),
-        "wall_restitution": (_NUM, _between(0, 1, "coefficient of restitution; the layer's "
-                                            "energy sink f5 ~ 1 - e_w^2 (A7, A11) vanishes at 1")),
+        "wall_restitution": (
+            _NUM,
+            _between(
+                0,
+                1,
+                "coefficient of restitution; the layer's "
+                "energy sink f5 ~ 1 - e_w^2 (A7, A11) vanishes at 1",
+            ),
+        ),
         "radial_distribution": (str, _choice(RADIAL_DISTRIBUTIONS)),
     },
     "mesh": {
-        "cells": (int, _between(4, 100000, "cells across the depth of the 1-D column",
-                                lo_open=False, hi_open=False)),
-        "grading": (_NUM, _between(0.001, 1000, "blockMesh expansion ratio top/bed",
-                                   lo_open=False, hi_open=False)),
+        "cells": (
+            int,
+            _between(
+                4, 100000, "cells across the depth of the 1-D column", lo_open=False, hi_open=False
+            ),
+        ),
+        "grading": (
+            _NUM,
+            _between(
+                0.001, 1000, "blockMesh expansion ratio top/bed", lo_open=False, hi_open=False
+            ),
+        ),
     },
     "solver": {
         "linearization": (str, _choice(LINEARIZATIONS)),
         "unidirectional": (bool, None),
         "relaxation": (_NUM, _between(0, 1, "under-relaxation factor", hi_open=False)),
         "regularization": (_NUM, _between(0, 1, "shear-rate floor relative to the bed shear rate")),
-        "viscosity_cap": (_NUM, _between(1, 1e12, "viscosity cap relative to the theory's bed "
-                                         "viscosity", lo_open=False)),
+        "viscosity_cap": (
+            _NUM,
+            _between(
+                1, 1e12, "viscosity cap relative to the theory's bed viscosity", lo_open=False
+            ),
+        ),
         "initial": (str, _choice(INITIAL_FIELDS)),
         "max_iterations": (int, _between(1, 10_000_000, "SIMPLE iterations", lo_open=False)),
         "tolerance": (_NUM, _between(0, 1, "residual target")),
         "discharge_tolerance": (_NUM, _between(0, 1, "relative discharge change")),
-        "discharge_checks": (int, _between(1, 1000, "consecutive steady iterations",
-                                           lo_open=False, hi_open=False)),
+        "discharge_checks": (
+            int,
+            _between(1, 1000, "consecutive steady iterations", lo_open=False, hi_open=False),
+        ),
     },
 }
 _REQUIRED = {
-    "material": {"particle_density", "fluid_density", "fluid_viscosity", "particle_diameter",
-                 "solid_fraction", "friction_angle"},
+    "material": {
+        "particle_density",
+        "fluid_density",
+        "fluid_viscosity",
+        "particle_diameter",
+        "solid_fraction",
+        "friction_angle",
+    },
     "channel": {"slope", "depth"},
 }
 
@@ -287,11 +318,15 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
             bad(key, data[key], "one of " + ", ".join(sorted(known_top)), "unknown key")
     name = data.get("name")
     if name is None:
-        problems.append(f"{source}: name: missing (a scene needs a name, e.g. name = \"chute-1\")")
+        problems.append(f'{source}: name: missing (a scene needs a name, e.g. name = "chute-1")')
         name = "unnamed"
     elif not isinstance(name, str) or not NAME_PATTERN.match(name):
-        bad("name", name, "letters, digits, '_', '.', '-' (at most 64, starting alphanumeric)",
-            "used as a file and case name")
+        bad(
+            "name",
+            name,
+            "letters, digits, '_', '.', '-' (at most 64, starting alphanumeric)",
+            "used as a file and case name",
+        )
         name = "unnamed"
 
     values: dict[str, dict[str, Any]] = {}
@@ -329,7 +364,9 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
                 continue
             got[key] = value
         for key in sorted(_REQUIRED.get(table, set()) - raw.keys()):
-            problems.append(f"{source}: [{table}] {key}: missing (required, {spec[key][0].__name__})")
+            problems.append(
+                f"{source}: [{table}] {key}: missing (required, {spec[key][0].__name__})"
+            )
         defaults_cls = _CLASSES[table]
         for fname, fdef in defaults_cls.__dataclass_fields__.items():
             if fname not in raw and fname not in _REQUIRED.get(table, set()):
@@ -343,8 +380,12 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
     if problems:
         raise SceneError(source, problems)
     if "friction_coefficient" not in values["model"]:
-        defaults.append(("model.friction_coefficient",
-                         k_of(Material(**values["material"]), Model(**values["model"]))))
+        defaults.append(
+            (
+                "model.friction_coefficient",
+                k_of(Material(**values["material"]), Model(**values["model"])),
+            )
+        )
     scene = Scene(
         name=name,
         material=Material(**values["material"]),
@@ -360,8 +401,9 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
     return Scene(**{**scene.__dict__, "warnings": tuple(warnings)})
 
 
-def _check_physics(values: dict[str, dict[str, Any]], source: str, problems: list[str],
-                   warnings: list[str]) -> None:
+def _check_physics(
+    values: dict[str, dict[str, Any]], source: str, problems: list[str], warnings: list[str]
+) -> None:
     mat = Material(**values["material"])
     model = Model(**values["model"])
     chan = Channel(**values["channel"])
@@ -370,36 +412,60 @@ def _check_physics(values: dict[str, dict[str, Any]], source: str, problems: lis
         problems.append(f"{source}: {key} = {_fmt(value)}: allowed {allowed} ({reason})")
 
     if mat.particle_density <= mat.fluid_density:
-        bad("[material] particle_density", mat.particle_density,
+        bad(
+            "[material] particle_density",
+            mat.particle_density,
             f"> fluid_density = {mat.fluid_density:g} kg/m^3",
-            "particles lighter than or as light as the fluid float: no granular pressure")
+            "particles lighter than or as light as the fluid float: no granular pressure",
+        )
     if not 0.0 < mat.solid_fraction < mat.random_close_packing:
-        bad("[material] solid_fraction", mat.solid_fraction,
+        bad(
+            "[material] solid_fraction",
+            mat.solid_fraction,
             f"(0, {mat.random_close_packing:g})",
             f"at or above random close packing phi_m = {mat.random_close_packing:g} the "
-            "particles are jammed and cannot shear" if mat.solid_fraction > 0
-            else "a suspension holds particles")
+            "particles are jammed and cannot shear"
+            if mat.solid_fraction > 0
+            else "a suspension holds particles",
+        )
     if model.closure == "mu-i" and not model.mu_2 > model.mu_s:
-        bad("[model] mu_2", model.mu_2, f"> mu_s = {model.mu_s:g}",
-            "mu(I) rises from mu_s at I = 0 to mu_2 at large I")
+        bad(
+            "[model] mu_2",
+            model.mu_2,
+            f"> mu_s = {model.mu_s:g}",
+            "mu(I) rises from mu_s at I = 0 to mu_2 at large I",
+        )
     if problems:
         return
     window = steady_window(mat, model, k_of(mat, model))
     lo, hi = window
-    if not lo < chan.slope <= hi:
+    # mu(I) reaches mu_2 only as I -> infinity: its window is open at theta_2
+    mu_i = model.closure == "mu-i"
+    if not (lo < chan.slope and (chan.slope < hi if mu_i else chan.slope <= hi)):
         label = "theta1, theta2" if model.closure != "mu-i" else "theta_s, theta_2"
         if chan.slope <= lo:
-            why = (f"{chan.slope:g} deg is at or below {label.split(', ')[0]} = {lo:.4g} deg: "
-                   "an immature sliding flow (the shear stress does not exceed the Coulomb "
-                   "yield stress, no steady shear flow)")
+            why = (
+                f"{chan.slope:g} deg is at or below {label.split(', ')[0]} = {lo:.4g} deg: "
+                "an immature sliding flow (the shear stress does not exceed the Coulomb "
+                "yield stress, no steady shear flow)"
+            )
         else:
-            why = (f"{chan.slope:g} deg is above {label.split(', ')[1]} = {hi:.4g} deg: "
-                   "a splashing flow (the granular pressure would be negative: the flow is "
-                   "collisional, not frictional-collisional)")
+            why = (
+                f"{chan.slope:g} deg is above {label.split(', ')[1]} = {hi:.4g} deg: "
+                "a splashing flow (the granular pressure would be negative: the flow is "
+                "collisional, not frictional-collisional)"
+            )
             if model.closure == "mu-i":
-                why = (f"{chan.slope:g} deg is above theta_2 = {hi:.4g} deg: mu(I) cannot "
-                       "balance the driving stress, the flow accelerates")
-        bad("[channel] slope", chan.slope, f"({lo:.4g}, {hi:.4g}] deg ({label})", why)
+                why = (
+                    f"{chan.slope:g} deg is at or above theta_2 = {hi:.4g} deg: mu(I) cannot "
+                    "balance the driving stress, the flow accelerates"
+                )
+        bad(
+            "[channel] slope",
+            chan.slope,
+            f"({lo:.4g}, {hi:.4g}{')' if mu_i else ']'} deg ({label})",
+            why,
+        )
 
 
 def k_of(mat: Material, model: Model) -> float:
@@ -413,8 +479,10 @@ def steady_window(mat: Material, model: Model, k: float) -> tuple[float, float]:
     """(lower, upper) slope of steady uniform flow [deg] for the scene's closure (eq 33)."""
     ratio = mat.buoyant_density / mat.mixture_density
     if model.closure == "mu-i":
-        return (math.degrees(math.atan(model.mu_s * ratio)),
-                math.degrees(math.atan(model.mu_2 * ratio)))
+        return (
+            math.degrees(math.atan(model.mu_s * ratio)),
+            math.degrees(math.atan(model.mu_2 * ratio)),
+        )
     t1, t2 = th.critical_tangents(ratio, model.A, model.C, k)
     return math.degrees(math.atan(float(t1))), math.degrees(math.atan(float(t2)))
 
@@ -423,8 +491,9 @@ def mid_depth_coulomb_number(scene: Scene) -> float:
     """Local Coulomb number at y = h/2 [-] (Gamma = sqrt(g/R), Sigma = rho g h/2)."""
     m = scene.material
     h = scene.channel.depth
-    return float(th.local_coulomb_number(0.5 * h, h, m.particle_density, m.mixture_density,
-                                         m.radius))
+    return float(
+        th.local_coulomb_number(0.5 * h, h, m.particle_density, m.mixture_density, m.radius)
+    )
 
 
 def _soft_warnings(scene: Scene) -> list[str]:
@@ -432,18 +501,24 @@ def _soft_warnings(scene: Scene) -> list[str]:
     m, c = scene.material, scene.channel
     h_over_r = c.depth / m.radius
     if h_over_r < THIN_FLOW_H_OVER_R:
-        out.append(f"[channel] depth = {c.depth:g} m gives h/R = {h_over_r:.3g} < "
-                   f"{THIN_FLOW_H_OVER_R:g}: a thin flow is collisional rather than "
-                   "frictional-collisional (paper, section V)")
+        out.append(
+            f"[channel] depth = {c.depth:g} m gives h/R = {h_over_r:.3g} < "
+            f"{THIN_FLOW_H_OVER_R:g}: a thin flow is collisional rather than "
+            "frictional-collisional (paper, section V)"
+        )
     if m.solid_fraction < m.percolation_threshold:
-        out.append(f"[material] solid_fraction = {m.solid_fraction:g} is below the percolation "
-                   f"threshold {m.percolation_threshold:g}: no lasting contact network, friction "
-                   "may not carry the load")
+        out.append(
+            f"[material] solid_fraction = {m.solid_fraction:g} is below the percolation "
+            f"threshold {m.percolation_threshold:g}: no lasting contact network, friction "
+            "may not carry the load"
+        )
     nco = mid_depth_coulomb_number(scene)
     if abs(math.log10(nco)) > COULOMB_DECADES:
-        out.append(f"mid-depth Coulomb number N_Co(h/2) = {nco:.3g} is more than "
-                   f"{COULOMB_DECADES:g} decades from 1: the frictional-collisional closure is "
-                   "meant for N_Co = O(1)")
+        out.append(
+            f"mid-depth Coulomb number N_Co(h/2) = {nco:.3g} is more than "
+            f"{COULOMB_DECADES:g} decades from 1: the frictional-collisional closure is "
+            "meant for N_Co = O(1)"
+        )
     return out
 
 
@@ -455,8 +530,10 @@ def load_scene(path: str | Path) -> Scene:
     except OSError as exc:
         raise SceneError(str(p), [f"{p}: cannot read the file ({exc.strerror})"]) from None
     except UnicodeDecodeError as exc:
-        raise SceneError(str(p), [f"{p}: cannot read the file (not UTF-8 text: {exc.reason} at "
-                                  f"byte {exc.start})"]) from None
+        raise SceneError(
+            str(p),
+            [f"{p}: cannot read the file (not UTF-8 text: {exc.reason} at byte {exc.start})"],
+        ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -477,8 +554,10 @@ def default_scene() -> Scene:
 def scene_to_toml(scene: Scene) -> str:
     """TOML text with every resolved key, so a case can say what made it."""
     d = scene.to_dict()
-    lines = [f"# fricoll scene, every default resolved (source: {scene.source})",
-             f"name = {_toml_value(d['name'])}"]
+    lines = [
+        f"# fricoll scene, every default resolved (source: {scene.source})",
+        f"name = {_toml_value(d['name'])}",
+    ]
     for table in TABLES:
         lines.append("")
         lines.append(f"[{table}]")

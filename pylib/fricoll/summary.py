@@ -14,8 +14,15 @@ from .flow import channel_flow, profile_points
 from .mu_i import bagnold_flow
 from .scene import Scene, mid_depth_coulomb_number
 
-PROFILE_COLUMNS = ("y_m", "u_m_s", "shear_rate_1_s", "shear_stress_Pa",
-                   "effective_normal_stress_Pa", "granular_pressure_Pa", "coulomb_number")
+PROFILE_COLUMNS = (
+    "y_m",
+    "u_m_s",
+    "shear_rate_1_s",
+    "shear_stress_Pa",
+    "effective_normal_stress_Pa",
+    "granular_pressure_Pa",
+    "coulomb_number",
+)
 
 
 def theory_summary(scene: Scene) -> dict[str, Any]:
@@ -43,7 +50,8 @@ def theory_summary(scene: Scene) -> dict[str, Any]:
     try:
         sol = for_depth(p, h)
         layer.update(
-            interface_temperature_m2_s2=sol.T0_m2_s2, interface_height_m=sol.y0_m,
+            interface_temperature_m2_s2=sol.T0_m2_s2,
+            interface_height_m=sol.y0_m,
             interface_velocity_m_s=sol.u_interface_m_s,
             velocity_gain_m_s=sol.velocity_gain_m_s,
             core_mass_flux_kg_m_s=sol.core_mass_flux_kg_m_s,
@@ -69,32 +77,43 @@ def theory_summary(scene: Scene) -> dict[str, Any]:
         "dissipation_W_m3": f.dissipation,
         "bed_shear_stress_Pa": f.bed_shear_stress,
         "bed_effective_normal_stress_Pa": float(
-            th.effective_normal_stress(0.0, h, f.rho_b, f.g, f.theta)),
+            th.effective_normal_stress(0.0, h, f.rho_b, f.g, f.theta)
+        ),
         "bed_granular_pressure_Pa": float(
-            th.granular_pressure(0.0, h, f.g, f.theta, f.rho, f.rho_b, f.A, f.C, f.k)),
+            th.granular_pressure(0.0, h, f.g, f.theta, f.rho, f.rho_b, f.A, f.C, f.k)
+        ),
         "bed_shear_rate_1_s": float(f.shear_rate(0.0)),
         "h_over_R": h / f.R,
         "coulomb_number_mid_depth": nco_mid,
         "K1_mid_depth": float(th.k1(nco_mid, f.C, f.rho_p, f.rho)),
         "K2_mid_depth": float(th.k2(nco_mid, f.A, f.C, f.k, f.rho_p, f.rho)),
         "bulk_shear_rate_1_s": bulk_shear_rate,
-        "coulomb_number_bulk": float(th.coulomb_number(f.rho_p, f.R, bulk_shear_rate,
-                                                       f.rho * f.g * h)),
+        "coulomb_number_bulk": float(
+            th.coulomb_number(f.rho_p, f.R, bulk_shear_rate, f.rho * f.g * h)
+        ),
         "mean_gap_over_radius": gap,
         "bagnold_number_bulk": float(th.bagnold_number(f.rho_p, f.R, bulk_shear_rate, f.mu, gap))
-        if 0 < gap < 1 else math.nan,
-        "reynolds_number_particle": float(th.particle_reynolds_number(
-            f.rho_p, f.R, bulk_shear_rate, f.mu)),
-        "reynolds_number_stress": float(th.stress_reynolds_number(
-            f.rho * f.g * h, f.mu, bulk_shear_rate)),
+        if 0 < gap < 1
+        else math.nan,
+        "reynolds_number_particle": float(
+            th.particle_reynolds_number(f.rho_p, f.R, bulk_shear_rate, f.mu)
+        ),
+        "reynolds_number_stress": float(
+            th.stress_reynolds_number(f.rho * f.g * h, f.mu, bulk_shear_rate)
+        ),
     }
     try:
         b = bagnold_flow(scene)
-        out["mu_i"] = {"mu_s": scene.model.mu_s, "mu_2": scene.model.mu_2,
-                       "I_0": scene.model.I_0, "friction": b.friction,
-                       "inertial_number": b.inertial_number, "discharge_m2_s": b.discharge,
-                       "mean_velocity_m_s": b.mean_velocity,
-                       "surface_velocity_m_s": b.surface_velocity}
+        out["mu_i"] = {
+            "mu_s": scene.model.mu_s,
+            "mu_2": scene.model.mu_2,
+            "I_0": scene.model.I_0,
+            "friction": b.friction,
+            "inertial_number": b.inertial_number,
+            "discharge_m2_s": b.discharge,
+            "mean_velocity_m_s": b.mean_velocity,
+            "surface_velocity_m_s": b.surface_velocity,
+        }
     except ValueError as exc:
         out["mu_i"] = {"error": str(exc)}
     out["defaults"] = dict(scene.defaults_used)

@@ -209,7 +209,7 @@ def discharge(h: ArrayLike, V: ArrayLike) -> FloatArray:
 
 
 def granular_pressure(y, h, g, theta, rho, rho_b, A, C, k) -> FloatArray:
-    """Granular pressure p = g (h-y) cos(theta) (rho' - A^2 C (rho tan(theta) - k rho')) [Pa] (32)."""
+    """p = g (h-y) cos(theta) (rho' - A^2 C (rho tan(theta) - k rho')) (32) [Pa]."""
     return (
         _a(g)
         * (_a(h) - _a(y))
@@ -237,5 +237,7 @@ SPLASHING = "splashing flow"
 def classify_regime(theta: ArrayLike, tan_theta1: ArrayLike, tan_theta2: ArrayLike):
     """Regime name for each slope: sliding (theta <= theta1), steady, or splashing (> theta2)."""
     t = np.tan(_a(theta))
-    out = np.where(t <= tan_theta1, SLIDING, np.where(t > tan_theta2, SPLASHING, FRICTIONAL_COLLISIONAL))
+    out = np.where(
+        t <= tan_theta1, SLIDING, np.where(t > tan_theta2, SPLASHING, FRICTIONAL_COLLISIONAL)
+    )
     return out

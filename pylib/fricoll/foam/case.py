@@ -56,9 +56,11 @@ class CodedSource:
 
 def coded_source() -> CodedSource:
     d = foamcase_dir() / "granularStress"
-    return CodedSource(include=(d / "granularStressLaw.H").read_text(),
-                       add_sup=(d / "granularStressAddSup.C").read_text(),
-                      correct=(d / "granularStressCorrect.C").read_text())
+    return CodedSource(
+        include=(d / "granularStressLaw.H").read_text(),
+        add_sup=(d / "granularStressAddSup.C").read_text(),
+        correct=(d / "granularStressCorrect.C").read_text(),
+    )
 
 
 def _num(x: float) -> str:

@@ -57,7 +57,9 @@ def find_openfoam() -> FoamEnvironment:
     try:
         env = json.loads(path.read_text())
     except FileNotFoundError:
-        raise OpenFOAMNotFound(f"OpenFOAM environment file {path} not found: {SETUP_HINT}") from None
+        raise OpenFOAMNotFound(
+            f"OpenFOAM environment file {path} not found: {SETUP_HINT}"
+        ) from None
     except (OSError, json.JSONDecodeError) as exc:
         raise OpenFOAMNotFound(f"cannot read {path}: {exc}: {SETUP_HINT}") from None
     env = {str(k): str(v) for k, v in env.items()}
@@ -65,8 +67,10 @@ def find_openfoam() -> FoamEnvironment:
         if key not in env:
             raise OpenFOAMNotFound(f"{path} lacks {key}: {SETUP_HINT}")
     if not Path(env["WM_PROJECT_DIR"], "wmake").is_dir():
-        raise OpenFOAMNotFound(f"no wmake under {env['WM_PROJECT_DIR']} (needed to compile "
-                               f"coded fvOptions): {SETUP_HINT}")
+        raise OpenFOAMNotFound(
+            f"no wmake under {env['WM_PROJECT_DIR']} (needed to compile "
+            f"coded fvOptions): {SETUP_HINT}"
+        )
     account: str | None = None
     work_root: Path | None = None
     if os.geteuid() == 0:
@@ -76,7 +80,8 @@ def find_openfoam() -> FoamEnvironment:
         except KeyError:
             raise OpenFOAMNotFound(
                 f"running as root, but the unprivileged account {account!r} that must run "
-                f"OpenFOAM's coded objects does not exist: {SETUP_HINT}") from None
+                f"OpenFOAM's coded objects does not exist: {SETUP_HINT}"
+            ) from None
         work_root = Path(os.environ.get("FRICOLL_WORK_ROOT", home / "runs"))
         cache_root = Path(os.environ.get("FRICOLL_CACHE", home / "cache"))
     else:
@@ -84,6 +89,11 @@ def find_openfoam() -> FoamEnvironment:
         cache_root = Path(os.environ.get("FRICOLL_CACHE", Path(xdg) / "fricoll"))
     env.setdefault("HOME", str(work_root.parent) if work_root else str(Path.home()))
     env["FOAM_SIGFPE"] = "true"  # a NaN stops the solver at once instead of spreading
-    return FoamEnvironment(env=env, version=env["WM_PROJECT_VERSION"],
-                           wm_options=env["WM_OPTIONS"], account=account,
-                           work_root=work_root, cache_root=cache_root)
+    return FoamEnvironment(
+        env=env,
+        version=env["WM_PROJECT_VERSION"],
+        wm_options=env["WM_OPTIONS"],
+        account=account,
+        work_root=work_root,
+        cache_root=cache_root,
+    )

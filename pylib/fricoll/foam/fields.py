@@ -50,7 +50,7 @@ def _list_body(text: str, after: int, what: str, path: Path) -> tuple[int, str]:
         elif c == ")":
             depth -= 1
         i += 1
-    return n, text[start:i - 1]
+    return n, text[start : i - 1]
 
 
 def read_vector_field(path: Path) -> np.ndarray:
@@ -60,7 +60,7 @@ def read_vector_field(path: Path) -> np.ndarray:
     if m is None:
         raise FricollError(f"{path}: no internalField")
     if m.group(1) == "uniform":
-        u = re.match(r"\s*\(([^)]*)\)", text[m.end():])
+        u = re.match(r"\s*\(([^)]*)\)", text[m.end() :])
         if u is None:
             raise FricollError(f"{path}: cannot parse uniform internalField")
         return np.array([[float(v) for v in u.group(1).split()]])

@@ -78,8 +78,13 @@ def _compile(env: FoamEnvironment, case: Path) -> Path:
         run_app(env, "simpleFoam", scratch, log_name="log.compile")
         libs = sorted(lib_dir(scratch, env).glob(f"lib{CODE_NAME}_*.so"))
         if not libs:
-            raise SolverError("compilation produced no library", ["simpleFoam"], scratch,
-                              scratch / "log.compile", (scratch / "log.compile").read_text()[-3000:])
+            raise SolverError(
+                "compilation produced no library",
+                ["simpleFoam"],
+                scratch,
+                scratch / "log.compile",
+                (scratch / "log.compile").read_text()[-3000:],
+            )
         keep = Path(tempfile.mkdtemp(prefix="lib-", dir=scratch_parent))
         out = keep / libs[0].name
         shutil.copy2(libs[0], out)

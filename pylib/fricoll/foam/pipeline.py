@@ -59,8 +59,10 @@ class SimpleMonitor:
             if not math.isfinite(q):
                 return f"diverged: discharge is {m.group(1)}"
             if abs(q) > BLOW_UP_FACTOR * abs(self.q_theory):
-                return (f"diverged: discharge {q:.4g} m^2/s exceeds {BLOW_UP_FACTOR:g} times "
-                        f"the theory's {self.q_theory:.4g} m^2/s")
+                return (
+                    f"diverged: discharge {q:.4g} m^2/s exceeds {BLOW_UP_FACTOR:g} times "
+                    f"the theory's {self.q_theory:.4g} m^2/s"
+                )
             self.discharges.append(q)
         elif _CONVERGED.search(line):
             self.converged = True
@@ -77,8 +79,13 @@ def _prepare_out(out: Path) -> Path:
     return case
 
 
-def run_scene(scene: Scene, out: Path, progress: bool = True, plot: bool = True,
-              env: FoamEnvironment | None = None) -> dict[str, Any]:
+def run_scene(
+    scene: Scene,
+    out: Path,
+    progress: bool = True,
+    plot: bool = True,
+    env: FoamEnvironment | None = None,
+) -> dict[str, Any]:
     """Run ``scene`` with OpenFOAM, write the outputs into ``out``, return the summary.
 
     Raises SolverError (case kept) when a step fails, diverges, or does not converge.
@@ -108,8 +115,13 @@ def run_scene(scene: Scene, out: Path, progress: bool = True, plot: bool = True,
         timings["library_s"] = time.perf_counter() - t
         mesh = run_app(env, "blockMesh", work)
         timings["blockMesh_s"] = mesh.wall_time_s
-        solve = run_app(env, "simpleFoam", work, monitor=monitor,
-                        progress_total=scene.solver.max_iterations if progress else None)
+        solve = run_app(
+            env,
+            "simpleFoam",
+            work,
+            monitor=monitor,
+            progress_total=scene.solver.max_iterations if progress else None,
+        )
         timings["simpleFoam_s"] = solve.wall_time_s
         iterations = int(float(solve.last_time)) if solve.last_time else 0
         last_res = monitor.residuals[-1] if monitor.residuals else math.nan
@@ -118,12 +130,21 @@ def run_scene(scene: Scene, out: Path, progress: bool = True, plot: bool = True,
                 f"not converged: iteration limit {scene.solver.max_iterations} reached, the "
                 f"discharge still changes by {_discharge_change(monitor.discharges):.3g} per "
                 f"iteration (tolerance {scene.solver.discharge_tolerance:g}), Ux residual "
-                f"{last_res:.3g}", solve.command, work, work / "log.simpleFoam", solve.tail)
+                f"{last_res:.3g}",
+                solve.command,
+                work,
+                work / "log.simpleFoam",
+                solve.tail,
+            )
         if not last_res <= scene.solver.tolerance:
             raise SolverError(
                 f"not converged: the discharge is steady but the Ux residual {last_res:.3g} "
-                f"exceeds the tolerance {scene.solver.tolerance:g}", solve.command, work,
-                work / "log.simpleFoam", solve.tail)
+                f"exceeds the tolerance {scene.solver.tolerance:g}",
+                solve.command,
+                work,
+                work / "log.simpleFoam",
+                solve.tail,
+            )
         t = time.perf_counter()
         result = evaluate(scene, work)
         timings["read_results_s"] = time.perf_counter() - t
@@ -191,21 +212,37 @@ def evaluate(scene: Scene, case: Path) -> dict[str, Any]:
         "discharge_rel_error": (q - ref.discharge) / ref.discharge,
         "profile_max_rel_error_interior": float(np.max(np.abs(rel[interior]))),
         "profile_l2_rel_error_interior": float(
-            np.sqrt(np.sum((u - u_th)[interior] ** 2 * dy[interior])
-                    / np.sum(u_th[interior] ** 2 * dy[interior]))),
+            np.sqrt(
+                np.sum((u - u_th)[interior] ** 2 * dy[interior])
+                / np.sum(u_th[interior] ** 2 * dy[interior])
+            )
+        ),
         "profile_max_rel_error_all": float(np.max(np.abs(rel))),
         "bed_shear_stress_foam_Pa": tau_bed,
         "bed_shear_stress_theory_Pa": ref.bed_shear_stress,
         "bed_shear_stress_rel_error": (tau_bed - ref.bed_shear_stress) / ref.bed_shear_stress,
         "surface_velocity_foam_m_s": float(u[-1]),
-        "_profile": {"y_m": yc, "u_foam_m_s": u, "u_theory_m_s": u_th,
-                     "u_theory_point_m_s": ref.velocity(yc), "rel_error": rel,
-                     "y_low_m": faces[:-1], "y_high_m": faces[1:]},
+        "_profile": {
+            "y_m": yc,
+            "u_foam_m_s": u,
+            "u_theory_m_s": u_th,
+            "u_theory_point_m_s": ref.velocity(yc),
+            "rel_error": rel,
+            "y_low_m": faces[:-1],
+            "y_high_m": faces[1:],
+        },
     }
 
 
 def _write_profile(path: Path, profile: dict[str, np.ndarray]) -> None:
-    cols = ["y_m", "u_foam_m_s", "u_theory_m_s", "u_theory_point_m_s", "rel_error",
-            "y_low_m", "y_high_m"]
+    cols = [
+        "y_m",
+        "u_foam_m_s",
+        "u_theory_m_s",
+        "u_theory_point_m_s",
+        "rel_error",
+        "y_low_m",
+        "y_high_m",
+    ]
     data = np.column_stack([profile[c] for c in cols])
     np.savetxt(path, data, delimiter=",", header=",".join(cols), comments="", fmt="%.12g")

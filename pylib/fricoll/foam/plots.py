@@ -21,8 +21,9 @@ def _pyplot():
 def plot_profile(profile: dict[str, np.ndarray], scene: Scene, path: Path) -> Path:
     """Velocity profile: OpenFOAM cell values, theory cell means and the point profile."""
     plt = _pyplot()
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(9, 4.8), sharey=True,
-                                  gridspec_kw={"width_ratios": [2, 1]})
+    fig, (ax, ax2) = plt.subplots(
+        1, 2, figsize=(9, 4.8), sharey=True, gridspec_kw={"width_ratios": [2, 1]}
+    )
     y = profile["y_m"]
     h = scene.channel.depth
     yy = np.linspace(0, h, 400, endpoint=False)

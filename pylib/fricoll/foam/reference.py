@@ -49,9 +49,15 @@ def reference(scene: Scene) -> Reference:
     else:
         f = channel_flow(scene)
         q, gd0 = f.discharge, float(f.shear_rate(0.0))
-    return Reference(closure=scene.model.closure, h=h, discharge=q, bed_shear_stress=tau0,
-                     bed_shear_rate=gd0, bed_viscosity=tau0 / (m.mixture_density * gd0),
-                     _scene=scene)
+    return Reference(
+        closure=scene.model.closure,
+        h=h,
+        discharge=q,
+        bed_shear_stress=tau0,
+        bed_shear_rate=gd0,
+        bed_viscosity=tau0 / (m.mixture_density * gd0),
+        _scene=scene,
+    )
 
 
 def graded_faces(h: float, cells: int, grading: float) -> FloatArray:

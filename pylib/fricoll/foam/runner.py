@@ -40,9 +40,15 @@ class AppRun:
     tail: str
 
 
-def run_app(env: FoamEnvironment, app: str, case: Path, args: tuple[str, ...] = (),
-            monitor: Monitor | None = None, progress_total: int | None = None,
-            log_name: str | None = None) -> AppRun:
+def run_app(
+    env: FoamEnvironment,
+    app: str,
+    case: Path,
+    args: tuple[str, ...] = (),
+    monitor: Monitor | None = None,
+    progress_total: int | None = None,
+    log_name: str | None = None,
+) -> AppRun:
     """Run ``app`` on ``case``; raise SolverError on failure or when ``monitor`` objects."""
     log = case / (log_name or f"log.{app}")
     cmd = env.command([app, "-case", str(case), *args])
@@ -52,9 +58,16 @@ def run_app(env: FoamEnvironment, app: str, case: Path, args: tuple[str, ...] = 
     cause: str | None = None
     t0 = time.perf_counter()
     with log.open("w") as fh:
-        proc = subprocess.Popen(cmd, cwd=case, env={**env.env, "PWD": str(case)}, stdout=subprocess.PIPE,
-                                stderr=subprocess.STDOUT, text=True, bufsize=1,
-                                start_new_session=True)
+        proc = subprocess.Popen(
+            cmd,
+            cwd=case,
+            env={**env.env, "PWD": str(case)},
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            bufsize=1,
+            start_new_session=True,
+        )
         try:
             assert proc.stdout is not None
             for line in proc.stdout:
@@ -85,8 +98,14 @@ def run_app(env: FoamEnvironment, app: str, case: Path, args: tuple[str, ...] = 
     if cause is None and any(_FATAL.search(ln) for ln in tail):
         cause = f"{app} reported a fatal error"
     if cause is not None:
-        raise SolverError(cause, cmd, case, log, text,
-                          None if proc.returncode in (None, -signal.SIGTERM) else proc.returncode)
+        raise SolverError(
+            cause,
+            cmd,
+            case,
+            log,
+            text,
+            None if proc.returncode in (None, -signal.SIGTERM) else proc.returncode,
+        )
     return AppRun(cmd, log, wall, last_time, text)
 
 
