@@ -80,3 +80,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
 
     d = sub.add_parser("doctor", help="show the OpenFOAM installation fricoll will use")
     d.set_defaults(func=cmd_doctor)
+
+    from . import bench, compare, stress
+
+    bench.register(sub)
+    stress.register(sub)
+    compare.register(sub)

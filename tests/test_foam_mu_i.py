@@ -1,0 +1,73 @@
+"""mu(I) as the second closure of the coded source, against SedFoam's 1DAvalancheMuI case.
+
+SedFoam's regression test accepts an RMS velocity error of 0.09 (in its scaled units, about 5 % of
+the surface velocity of 1.86); ours must stay under 0.5 % of the surface velocity.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fricoll.compare import compare
+from fricoll.errors import OpenFOAMNotFound
+from fricoll.foam.environment import FoamEnvironment, find_openfoam
+from fricoll.foam.pipeline import run_scene
+from fricoll.mu_i import bagnold_flow
+from fricoll.scene import load_scene
+
+pytestmark = pytest.mark.openfoam
+
+SCENE = Path(__file__).resolve().parents[1] / "scenes" / "sedfoam-avalanche-mu-i.toml"
+RMS_OVER_SURFACE_VELOCITY = 5e-3  # issue 4: under 0.5 % of the surface velocity
+
+
+@pytest.fixture(scope="module")
+def foam() -> FoamEnvironment:
+    try:
+        return find_openfoam()
+    except OpenFOAMNotFound as exc:
+        if os.environ.get("FRICOLL_REQUIRE_OPENFOAM") == "1" or os.environ.get("CI") == "true":
+            pytest.fail(f"OpenFOAM is required here: {exc}")
+        pytest.skip(str(exc))
+
+
+def test_sedfoam_avalanche_bagnold_profile(foam: FoamEnvironment, tmp_path: Path) -> None:
+    scene = load_scene(SCENE)
+    assert scene.model.closure == "mu-i" and scene.mesh.cells == 100
+    summary = run_scene(scene, tmp_path / "run", progress=False, plot=False, env=foam)
+    data = np.genfromtxt(tmp_path / "run" / "profile.csv", delimiter=",", names=True)
+    flow = bagnold_flow(scene)
+    # theory evaluated independently of the pipeline's own comparison: cell means of u(y)
+    faces = np.r_[data["y_low_m"], data["y_high_m"][-1]]
+    u_ref = flow.cell_means(faces)
+    rms = float(np.sqrt(np.mean((data["u_foam_m_s"] - u_ref) ** 2)))
+    assert flow.surface_velocity == pytest.approx(1.86, abs=0.01)  # SedFoam's scale
+    assert rms < RMS_OVER_SURFACE_VELOCITY * flow.surface_velocity
+    assert abs(summary["discharge_rel_error"]) < 1e-3
+    assert summary["iterations"] < 100
+
+
+def test_compare_both_closures(foam: FoamEnvironment, tmp_path: Path) -> None:
+    result = compare(load_scene(SCENE), tmp_path / "cmp", depth_factors=(1.0, 2.0))
+    runs = {(r["closure"], r["depth_m"]): r for r in result["runs"]}
+    assert set(runs) == {
+        ("frictional-collisional", 0.5),
+        ("frictional-collisional", 1.0),
+        ("mu-i", 0.5),
+        ("mu-i", 1.0),
+    }
+    # discharge laws: q ~ h for the frictional-collisional closure, q ~ h^(5/2) for mu(I)
+    fc = (
+        runs[("frictional-collisional", 1.0)]["discharge_foam_m2_s"]
+        / runs[("frictional-collisional", 0.5)]["discharge_foam_m2_s"]
+    )
+    mi = runs[("mu-i", 1.0)]["discharge_foam_m2_s"] / runs[("mu-i", 0.5)]["discharge_foam_m2_s"]
+    assert fc == pytest.approx(2.0, rel=5e-3)
+    assert mi == pytest.approx(2.0**2.5, rel=1e-3)
+    assert (tmp_path / "cmp" / "compare.png").read_bytes()[:4] == b"\x89PNG"
+    assert json.loads((tmp_path / "cmp" / "compare.json").read_text())["scene"] == SCENE.stem
