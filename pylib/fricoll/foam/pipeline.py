@@ -85,10 +85,12 @@ def run_scene(
     progress: bool = True,
     plot: bool = True,
     env: FoamEnvironment | None = None,
+    timeout_s: float | None = None,
 ) -> dict[str, Any]:
     """Run ``scene`` with OpenFOAM, write the outputs into ``out``, return the summary.
 
-    Raises SolverError (case kept) when a step fails, diverges, or does not converge.
+    Raises SolverError (case kept) when a step fails, diverges, or does not converge, or when
+    simpleFoam runs longer than ``timeout_s`` seconds of wall time (cause ``timed out: ...``).
     """
     t_start = time.perf_counter()
     timings: dict[str, float] = {}
@@ -121,6 +123,7 @@ def run_scene(
             work,
             monitor=monitor,
             progress_total=scene.solver.max_iterations if progress else None,
+            timeout_s=timeout_s,
         )
         timings["simpleFoam_s"] = solve.wall_time_s
         iterations = int(float(solve.last_time)) if solve.last_time else 0

@@ -13,6 +13,7 @@ import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections import deque
 from collections.abc import Callable
@@ -48,8 +49,13 @@ def run_app(
     monitor: Monitor | None = None,
     progress_total: int | None = None,
     log_name: str | None = None,
+    timeout_s: float | None = None,
 ) -> AppRun:
-    """Run ``app`` on ``case``; raise SolverError on failure or when ``monitor`` objects."""
+    """Run ``app`` on ``case``; raise SolverError on failure or when ``monitor`` objects.
+
+    With ``timeout_s`` the application is stopped after that many seconds of wall time and
+    the cause is ``timed out: ...``: a run can never hang, even one that stops printing.
+    """
     log = case / (log_name or f"log.{app}")
     cmd = env.command([app, "-case", str(case), *args])
     tail: deque[str] = deque(maxlen=TAIL_LINES)
@@ -68,6 +74,17 @@ def run_app(
             bufsize=1,
             start_new_session=True,
         )
+        timed_out = threading.Event()
+        timer: threading.Timer | None = None
+        if timeout_s is not None:
+
+            def _expire() -> None:
+                timed_out.set()
+                _stop(proc)
+
+            timer = threading.Timer(timeout_s, _expire)
+            timer.daemon = True
+            timer.start()
         try:
             assert proc.stdout is not None
             for line in proc.stdout:
@@ -86,12 +103,19 @@ def run_app(
             _stop(proc)
             raise
         finally:
+            if timer is not None:
+                timer.cancel()
             if bar is not None:
                 bar.close()
             if proc.poll() is None:
                 _stop(proc)
     wall = time.perf_counter() - t0
     text = "\n".join(tail)
+    if cause is None and timed_out.is_set():
+        cause = (
+            f"timed out: {app} stopped after {timeout_s:g} s of wall time "
+            f"(last iteration {last_time})"
+        )
     if cause is None and proc.returncode != 0:
         fatal = next((ln for ln in tail if _FATAL.search(ln)), None)
         cause = f"{app} failed" + (f": {fatal.strip()}" if fatal else "")
