@@ -95,3 +95,19 @@ def test_reader_on_committed_solver_output() -> None:
     assert u.shape == (20, 3)
     assert faces.size == 21 and faces[0] == 0.0 and faces[-1] == pytest.approx(0.1)
     assert np.all(np.diff(u[:, 0]) > 0)
+
+
+def test_generated_dictionaries_parse_with_pyfoam(tmp_path: Path) -> None:
+    from PyFoam.RunDictionary.ParsedParameterFile import ParsedParameterFile
+
+    scene = load_scene(SCENES / "debris-flow.toml")
+    case = write_case(scene, tmp_path / "c")
+    opts = ParsedParameterFile(str(case / "system" / "fvOptions"))["granularStress"]
+    assert opts["type"] == "vectorCodedSource"
+    assert opts["particleDiameter"] == pytest.approx(scene.material.particle_diameter)
+    assert opts["slope"] == pytest.approx(scene.channel.slope)
+    assert opts["collisionalCoefficient"] == pytest.approx(1 / scene.model.A**2)
+    control = ParsedParameterFile(str(case / "system" / "controlDict"))
+    assert control["endTime"] == scene.solver.max_iterations
+    mesh = ParsedParameterFile(str(case / "system" / "blockMeshDict"))
+    assert mesh["H"] == pytest.approx(scene.channel.depth)

@@ -68,10 +68,7 @@ def _compile(env: FoamEnvironment, case: Path) -> Path:
     try:
         for part in ("system", "constant", "0"):
             shutil.copytree(case / part, scratch / part)
-        control = scratch / "system" / "controlDict"
-        text = control.read_text()
-        text = _set_entry(_set_entry(text, "endTime", "1"), "writeControl", "none")
-        control.write_text(text)
+        _one_iteration(scratch / "system" / "controlDict")
         os.chmod(scratch, 0o755)
         _chown_tree(scratch, env)
         run_app(env, "blockMesh", scratch)
@@ -93,14 +90,15 @@ def _compile(env: FoamEnvironment, case: Path) -> Path:
         shutil.rmtree(scratch, ignore_errors=True)
 
 
-def _set_entry(text: str, key: str, value: str) -> str:
-    """Replace a top-level ``key value;`` line of an OpenFOAM dictionary."""
-    import re
+def _one_iteration(control: Path) -> None:
+    """Edit a controlDict (with PyFoam) to run one iteration and write nothing."""
+    from PyFoam.RunDictionary.ParsedParameterFile import ParsedParameterFile
 
-    new, n = re.subn(rf"(?m)^{key}\s+[^;]*;", f"{key} {value};", text, count=1)
-    if n != 1:
-        raise ValueError(f"controlDict has no top-level entry {key}")
-    return new
+    d = ParsedParameterFile(str(control))
+    d["endTime"] = 1
+    d["writeInterval"] = 1000
+    d["functions"] = {}
+    d.writeFile()
 
 
 def ensure_library(env: FoamEnvironment, code: CodedSource, case: Path) -> bool:
