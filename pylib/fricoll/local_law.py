@@ -83,8 +83,11 @@ class LocalLaw:
 
     def viscosities(self, gd: ArrayLike, sig: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """(secant, tangent) granular kinematic viscosities [m^2/s], capped as in the C++."""
-        gd = np.abs(np.asarray(gd, dtype=float))
-        sig = np.asarray(sig, dtype=float)
+        g_ = np.abs(np.asarray(gd, dtype=float))
+        s_ = np.asarray(sig, dtype=float)
+        return self._viscosities(g_, s_)
+
+    def _viscosities(self, gd: FloatArray, sig: FloatArray) -> tuple[FloatArray, FloatArray]:
         r2 = gd**2 + self.gd_reg**2
         r = np.sqrt(r2)
         if self.mu_i:

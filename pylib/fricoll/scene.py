@@ -11,6 +11,7 @@ name pattern, so nothing from a scene can reach generated C++ or shell commands 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import tomllib
@@ -356,7 +357,7 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
             if not isinstance(value, typ) or (isinstance(value, bool) and typ is not bool):
                 bad(full, value, _type_name(typ), f"wrong type {type(value).__name__}")
                 continue
-            if typ is float and not math.isfinite(value):
+            if isinstance(value, float) and not math.isfinite(value):
                 bad(full, value, "a finite number", "not a number")
                 continue
             if check is not None and (res := check(value)) is not None:
@@ -368,7 +369,8 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
                 f"{source}: [{table}] {key}: missing (required, {spec[key][0].__name__})"
             )
         defaults_cls = _CLASSES[table]
-        for fname, fdef in defaults_cls.__dataclass_fields__.items():
+        for fdef in dataclasses.fields(defaults_cls):
+            fname = fdef.name
             if fname not in raw and fname not in _REQUIRED.get(table, set()):
                 default = fdef.default
                 if default is not None:
