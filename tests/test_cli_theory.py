@@ -170,7 +170,8 @@ def test_warnings_go_to_stderr(capsys: pytest.CaptureFixture[str], tmp_path: Pat
     rc, out, err = call(capsys, "theory", str(thin))
     assert rc == 0
     assert err.startswith("warning: [channel] depth = 0.02") and "thin flow" in err
-    assert json.loads(out)["warnings"] == [err.removeprefix("warning: ").rstrip("\n")]
+    lines = [ln.removeprefix("warning: ") for ln in err.rstrip("\n").split("\n")]
+    assert json.loads(out)["warnings"] == lines  # the thin flow and the fluid-viscosity deficit
 
 
 @pytest.mark.parametrize(

@@ -178,3 +178,15 @@ def test_cli_run_default_and_bad_scene(foam: FoamEnvironment, tmp_path: Path) ->
     assert r.returncode == 2
     assert "immature sliding flow" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "bad").exists()  # failed before any OpenFOAM process started
+
+
+def test_vtk_on_request(foam: FoamEnvironment, tmp_path: Path) -> None:
+    out = tmp_path / "vtk"
+    summary = run_scene(default_scene(), out, progress=False, plot=False, env=foam, vtk=True)
+    assert summary["vtk_cells"] == default_scene().mesh.cells
+    # VTK carries float32: equal to the exact ASCII values to single precision only
+    assert summary["vtk_max_rel_diff_to_ascii"] < 1e-6
+    assert Path(summary["vtk_file"]).is_file()
+    assert (out / "column.png").read_bytes()[:4] == b"\x89PNG"
+    plain = run_scene(default_scene(), tmp_path / "plain", progress=False, plot=False, env=foam)
+    assert "vtk_file" not in plain and not (tmp_path / "plain" / "case" / "VTK").exists()

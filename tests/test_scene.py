@@ -542,8 +542,12 @@ def test_file_problems_name_the_file(tmp_path: Path) -> None:
 def test_thin_flow_warning() -> None:
     # h/R = 0.02/0.0015 = 13.33 < 20
     s = parse_scene(with_("channel", depth=0.02))
-    assert len(s.warnings) == 1
-    w = s.warnings[0]
+    # the thin flow also makes the fluid-viscosity deficit 1.198 delta/h exceed 0.5 %:
+    # 0.1495 % at h = 0.1 m (docs/benchmarks.md) scales as 1/h -> 0.75 % at h = 0.02 m
+    assert len(s.warnings) == 2
+    (w,) = [x for x in s.warnings if "thin flow" in x]
+    (v,) = [x for x in s.warnings if "fluid_viscosity" in x]
+    assert "about 0.75 %" in v and "(31)" in v
     assert "[channel] depth = 0.02" in w and "h/R = 13.3" in w and "< 20" in w
     assert "thin flow" in w and "collisional" in w
     # h/R = 0.03/0.0015 = 20 exactly: no warning
@@ -569,6 +573,12 @@ def test_coulomb_number_warnings() -> None:
     assert parse_scene(with_("channel", depth=0.3)).warnings == ()
     # very shallow: N_Co(h/2) = 3.75/(1900 * 1.5e-5) = 131.6 > 100, and h/R = 0.02 < 20
     s = parse_scene(with_("channel", depth=3e-5))
-    assert len(s.warnings) == 2
+    assert len(s.warnings) == 3  # and the fluid viscosity's discharge deficit
     assert any("N_Co(h/2) = 132" in w for w in s.warnings)
     assert any("thin flow" in w for w in s.warnings)
+
+
+def test_relaxation_warning_with_newton() -> None:
+    s = parse_scene(with_("solver", relaxation=0.7))
+    assert len(s.warnings) == 1 and "relaxation = 0.7 < 1" in s.warnings[0]
+    assert parse_scene(with_("solver", relaxation=0.7, linearization="picard")).warnings == ()

@@ -22,7 +22,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     for w in scene.warnings:
         print(f"warning: {w}", file=sys.stderr)
     out = Path(args.out or f"fricoll-out/{scene.name}")
-    summary = run_scene(scene, out, progress=not args.quiet, plot=not args.no_plot)
+    summary = run_scene(scene, out, progress=not args.quiet, plot=not args.no_plot, vtk=args.vtk)
     if args.json:
         print(dumps(summary))
     else:
@@ -76,6 +76,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--json", action="store_true", help="print the summary as JSON")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--no-plot", action="store_true", help="skip profile.png")
+    r.add_argument("--vtk", action="store_true",
+                   help="also write VTK (case/VTK/, checked with meshio) and column.png (pyvista)")
     r.set_defaults(func=cmd_run)
 
     d = sub.add_parser("doctor", help="show the OpenFOAM installation fricoll will use")

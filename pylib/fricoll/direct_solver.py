@@ -14,8 +14,14 @@ same 1-D grid (faces of :func:`fricoll.foam.reference.graded_faces`, cell centre
 
 The Jacobian is tridiagonal, built from the law's tangent viscosity (``LocalLaw.viscosities``,
 the same tangent the C++ Newton linearisation uses), and solved with
-``scipy.linalg.solve_banded``. A backtracking line search on the residual keeps the iteration
-robust from rest, where the viscosity starts at its cap.
+``scipy.linalg.solve_banded``. Full Newton steps, as the C++ takes them with relaxation 1 (a
+line search on the residual was tried: it cut the steps that the monotone face laws recover from
+by themselves and multiplied the iteration count by up to 20 on fine grids). From rest the
+viscosity starts at its cap; Newton then needs about 15 iterations whatever the grid.
+:func:`solve_by_flux_inversion` reaches the same discrete solution without any iteration over
+the grid (in 1-D every face flux is fixed by the body force above it): the cost floor.
+:func:`replay_simple` re-enacts simpleFoam's SIMPLE loop with the scene's linearisation,
+relaxation and initial field, and predicts its iteration count.
 
 :func:`viscous_reference` is the continuous solution of the same local law with the fluid
 viscosity kept: at every height the shear rate solves
@@ -132,32 +138,131 @@ def solve_direct(
     else:
         raise ValueError(f"initial must be rest, theory or twice-theory, not {initial!r}")
 
-    F, a = _fluxes(law, u, sig_f, dist)
-    r = _residual(F, source)
-    rnorm = float(np.max(np.abs(r)))
     ab = np.zeros((3, n))
+    prev = math.inf
+    rnorm = math.inf
     for it in range(1, max_iterations + 1):
+        F, a = _fluxes(law, u, sig_f, dist)
+        r = _residual(F, source)
+        rnorm = float(np.max(np.abs(r)))
         c = a / dist  # dF_f/du on either side of face f
         ab[1] = -c
         ab[1, :-1] -= c[1:]
         ab[0, 1:] = c[1:]  # dR_i/du_{i+1}
         ab[2, :-1] = c[1:]  # dR_{i+1}/du_i
-        du = solve_banded((1, 1), ab, -r, overwrite_ab=False, check_finite=False)
-        step = 1.0
-        while True:
-            u_new = u + step * du
-            F_new, a_new = _fluxes(law, u_new, sig_f, dist)
-            r_new = _residual(F_new, source)
-            rn = float(np.max(np.abs(r_new)))
-            if rn <= rnorm or step < 1e-6:
-                break
+        du = solve_banded((1, 1), ab, -r, check_finite=False)
+        step = 1.0  # full Newton steps, as the C++ (relaxation 1); halve only on overflow
+        while not np.all(np.isfinite(u + step * du)) and step > 1e-12:
             step *= 0.5
-        u, a, r, rnorm = u_new, a_new, r_new, rn
-        if np.max(np.abs(step * du)) <= tolerance * max(float(np.max(np.abs(u))), 1e-300):
+        u = u + step * du
+        change = float(np.max(np.abs(step * du))) / max(float(np.max(np.abs(u))), 1e-300)
+        # converged, or stalled at round-off just above the tolerance
+        if change <= tolerance or (change <= 1e3 * tolerance and change >= prev):
+            F, _ = _fluxes(law, u, sig_f, dist)
+            rnorm = float(np.max(np.abs(_residual(F, source))))
             return DirectSolution(faces, u, it, time.perf_counter() - t0, rnorm / scale)
+        prev = change
     raise RuntimeError(
         f"direct solve of {scene.name} ({n} cells, grading {grad:g}) did not converge in "
         f"{max_iterations} Newton iterations (residual {rnorm / scale:.3g})"
+    )
+
+
+@dataclass(frozen=True)
+class SimpleReplay:
+    """Outcome of :func:`replay_simple`."""
+
+    converged: bool
+    iterations: int  #: iterations done (at convergence: the count simpleFoam reports)
+    discharge: float  #: last q [m^2/s]
+    discharge_change: float  #: last relative change of q per iteration [-]
+
+
+def replay_simple(
+    scene: Scene, cells: int | None = None, grading: float | None = None
+) -> SimpleReplay:
+    """Replay the SIMPLE loop of the OpenFOAM case in-process, with the scene's solver settings.
+
+    One iteration: the momentum matrix of the scene's linearisation (tangent viscosity for
+    newton, secant for picard), implicitly under-relaxed as ``fvMatrix::relax`` does it
+    (diagonal D -> D/alpha, source + (1 - alpha)/alpha D u_old), solved exactly; the pressure
+    step changes nothing in the uniform column. Convergence as the coded source decides it: the
+    discharge steady to the case's discharge tolerance for ``discharge_checks`` iterations, at most
+    ``max_iterations``. This is what makes the iteration counts of the benchmark's solver
+    settings predictable: relaxation alpha < 1 adds (1/alpha - 1) D, a local pseudo-time step
+    of the order of dy^2/nu, so the smooth error modes decay like those of a Jacobi sweep, by a
+    fraction of order alpha/((1 - alpha) N^2) per iteration.
+    """
+    from scipy.linalg import solve_banded
+
+    from .foam.numerics import discharge_tolerance
+
+    n = scene.mesh.cells if cells is None else cells
+    grad = scene.mesh.grading if grading is None else grading
+    s = scene.solver
+    tol = discharge_tolerance(scene)  # the dictionary's value (raised near theta_1)
+    law = _law(scene, None)
+    faces = graded_faces(scene.channel.depth, n, grad)
+    yc = 0.5 * (faces[:-1] + faces[1:])
+    dy = np.diff(faces)
+    dist = np.concatenate([[yc[0] - faces[0]], np.diff(yc)])
+    sig_f = law.sigma_eff(faces[:-1])
+    source = law.g * law.sin_theta * dy
+    if s.initial == "rest":
+        u = np.zeros(n)
+    else:
+        from .foam.reference import reference
+
+        u = reference(scene).cell_means(faces) * (2.0 if s.initial == "twice-theory" else 1.0)
+    ab = np.zeros((3, n))
+    q_prev, change, steady = math.nan, math.inf, 0
+    for it in range(1, s.max_iterations + 1):
+        gd = np.concatenate([[u[0] / dist[0]], np.diff(u) / dist[1:]])
+        nu_s, nu_t = law.viscosities(gd, sig_f)
+        r = _residual((nu_s + law.nu_fluid) * gd, source)
+        c = ((nu_t if s.linearization == "newton" else nu_s) + law.nu_fluid) / dist
+        ab[1] = -c
+        ab[1, :-1] -= c[1:]
+        ab[1] /= s.relaxation
+        ab[0, 1:] = c[1:]
+        ab[2, :-1] = c[1:]
+        u = u + solve_banded((1, 1), ab, -r, check_finite=False)
+        if not np.all(np.isfinite(u)):
+            return SimpleReplay(False, it, math.nan, math.nan)
+        q = float(np.sum(u * dy))
+        change = abs(q - q_prev) / max(abs(q), 1e-300) if it > 1 else math.inf
+        steady = steady + 1 if change < tol else 0
+        q_prev = q
+        if steady >= s.discharge_checks:
+            return SimpleReplay(True, it, q, change)
+    return SimpleReplay(False, s.max_iterations, q_prev, change)
+
+
+def solve_by_flux_inversion(
+    scene: Scene,
+    cells: int | None = None,
+    grading: float | None = None,
+    fluid_viscosity: float | None = None,
+) -> DirectSolution:
+    """The same discrete solution without iterating over the grid: the lower bound of cost.
+
+    In the 1-D column the cell balances fix every face flux, F_f = g sin(theta) (h - y_f)
+    (sum of the body force above the face; zero flux at the surface). Inverting the law face by
+    face (a vectorised scalar root, as in :func:`viscous_reference`) gives gd_f, and the cell
+    velocities follow by summing gd_f times the centre distances up from the no-slip bed.
+    """
+    t0 = time.perf_counter()
+    n = scene.mesh.cells if cells is None else cells
+    grad = scene.mesh.grading if grading is None else grading
+    law = _law(scene, fluid_viscosity)
+    faces = graded_faces(scene.channel.depth, n, grad)
+    yc = 0.5 * (faces[:-1] + faces[1:])
+    dist = np.concatenate([[yc[0] - faces[0]], np.diff(yc)])
+    u = np.cumsum(_shear_rate(law, faces[:-1]) * dist)
+    F, _ = _fluxes(law, u, law.sigma_eff(faces[:-1]), dist)
+    res = float(np.max(np.abs(_residual(F, law.g * law.sin_theta * np.diff(faces)))))
+    return DirectSolution(
+        faces, u, 0, time.perf_counter() - t0, res / (law.g * law.sin_theta * law.h)
     )
 
 
@@ -172,10 +277,7 @@ def _shear_rate(law: LocalLaw, y: FloatArray) -> FloatArray:
     """
     sig = law.sigma_eff(y)
     t = law.driving_stress(y) / law.rho  # kinematic driving stress
-    if law.nu_fluid > 0:
-        hi = t / law.nu_fluid
-    else:
-        hi = np.full_like(t, np.inf)
+    hi = t / law.nu_fluid if law.nu_fluid > 0 else np.full_like(t, np.inf)
     lo = np.zeros_like(t)
     if law.mu_i:  # the Bagnold shear rate I sqrt(P/rho_p)/d of the inviscid law
         mu = law.rho * law.sin_theta / (law.rho_b * law.cos_theta)

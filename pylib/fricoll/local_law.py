@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .foam.numerics import shear_rate_floor
 from .foam.reference import reference
 from .scene import Scene
 from .theory import FloatArray
@@ -68,7 +69,7 @@ class LocalLaw:
             mu_s=mod.mu_s,
             mu_2=mod.mu_2,
             I_0=mod.I_0,
-            gd_reg=s.regularization * ref.bed_shear_rate,
+            gd_reg=shear_rate_floor(scene, ref),
             nu_max=s.viscosity_cap * ref.bed_viscosity,
             nu_fluid=m.fluid_viscosity / m.mixture_density,
         )

@@ -120,12 +120,17 @@ class Solver:
     linearization: str = "newton"  #: "newton" (tangent viscosity) or "picard" (secant)
     unidirectional: bool = True  #: project U on the downslope direction (the 1-D column)
     relaxation: float = 1.0  #: momentum equation relaxation factor
-    regularization: float = 1.0e-4  #: Coulomb shear-rate floor / the theory's bed shear rate [-]
+    #: Coulomb shear-rate floor / the theory's bed shear rate [-] (reduced within E < 1e-3 of
+    #: theta1, see fricoll.foam.numerics)
+    regularization: float = 1.0e-4
     viscosity_cap: float = 100.0  #: cap on granular viscosity / the theory's bed viscosity [-]
     initial: str = "rest"  #: initial velocity: rest, theory, twice-theory
     max_iterations: int = 2000
-    tolerance: float = 1.0e-9  #: largest Ux initial residual accepted at convergence
-    discharge_tolerance: float = 1.0e-11  #: relative change of q per iteration at convergence
+    #: largest Ux initial residual accepted at convergence (raised to the round-off level
+    #: near theta1, see fricoll.foam.numerics)
+    tolerance: float = 1.0e-9
+    #: relative change of q per iteration at convergence (raised likewise)
+    discharge_tolerance: float = 1.0e-11
     discharge_checks: int = 3  #: consecutive iterations the discharge must stay steady
 
 
@@ -521,7 +526,42 @@ def _soft_warnings(scene: Scene) -> list[str]:
             f"{COULOMB_DECADES:g} decades from 1: the frictional-collisional closure is "
             "meant for N_Co = O(1)"
         )
+    deficit = viscous_discharge_deficit(scene)
+    if deficit > VISCOUS_DEFICIT_WARNING:
+        out.append(
+            f"[material] fluid_viscosity = {m.fluid_viscosity:g} Pa s: the interstitial viscous "
+            f"stress, which eq (31) neglects, lowers the discharge by about {100 * deficit:.2g} % "
+            "(1.198 delta/h, delta = sqrt(mu R/(B rho V))); OpenFOAM keeps it"
+        )
+    sol = scene.solver
+    if sol.linearization == "newton" and sol.relaxation < 1.0:
+        out.append(
+            f"[solver] relaxation = {sol.relaxation:g} < 1 with the newton linearization: the "
+            "iterations grow like cells^2 (1 - relaxation)/relaxation (docs/benchmarks.md); "
+            "raise max_iterations or use 1"
+        )
     return out
+
+
+VISCOUS_DEFICIT_WARNING = 5e-3  # warn above a 0.5 % discharge deficit from the fluid viscosity
+
+
+def viscous_discharge_deficit(scene: Scene) -> float:
+    """Estimated relative discharge deficit from the fluid viscosity, 1.198 delta/h [-].
+
+    delta = sqrt(mu R/(B rho V)) is where the fluid stress mu V/s equals the collisional stress
+    B rho s V^2/R (s = h - y) of the frictional-collisional law (docs/benchmarks.md); 0 for mu(I).
+    """
+    if scene.model.closure == "mu-i":
+        return 0.0
+    m, c, mod = scene.material, scene.channel, scene.model
+    k = k_of(m, mod)
+    excess = math.tan(c.theta) - k * m.buoyant_density / m.mixture_density
+    if excess <= 0:
+        return 0.0
+    V = mod.A * math.sqrt(c.gravity * m.radius * math.cos(c.theta) * excess)
+    delta = math.sqrt(m.fluid_viscosity * m.radius * mod.A**2 / (m.mixture_density * V))
+    return 1.198 * delta / c.depth
 
 
 def load_scene(path: str | Path) -> Scene:

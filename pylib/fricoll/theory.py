@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import xlogy
 
 FloatArray = NDArray[np.float64]
 
@@ -192,7 +191,10 @@ def velocity(y: ArrayLike, h: ArrayLike, V: ArrayLike) -> FloatArray:
 def velocity_antiderivative(y: ArrayLike, h: ArrayLike, V: ArrayLike) -> FloatArray:
     """F(y) = int_0^y u dy' = V h ((1 - s) ln(1 - s) + s), s = y/h [m^2/s]; F(h) = V h."""
     s = np.minimum(_a(y) / _a(h), 1.0)
-    return _a(V) * _a(h) * (xlogy(1.0 - s, 1.0 - s) + s)
+    r = 1.0 - s
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r_ln_r = np.where(r > 0.0, r * np.log(np.where(r > 0.0, r, 1.0)), 0.0)  # 0 ln 0 = 0
+    return _a(V) * _a(h) * (r_ln_r + s)
 
 
 def cell_mean_velocity(y_low: ArrayLike, y_high: ArrayLike, h: ArrayLike, V: ArrayLike):

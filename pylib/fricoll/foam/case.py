@@ -21,6 +21,7 @@ import numpy as np
 
 from .. import __version__
 from ..scene import Scene, scene_to_toml
+from .numerics import discharge_tolerance, residual_tolerance, shear_rate_floor
 from .reference import Reference, graded_faces, reference
 
 CODE_NAME = "fricollGranularStress"
@@ -88,8 +89,8 @@ def case_values(scene: Scene, code: CodedSource) -> dict[str, str]:
         "scene_name": scene.name,
         "max_iterations": str(s.max_iterations),
         "column_width": _num(COLUMN_WIDTH),
-        "tolerance": _num(s.tolerance),
-        "discharge_tolerance": _num(s.discharge_tolerance),
+        "tolerance": _num(residual_tolerance(scene)),
+        "discharge_tolerance": _num(discharge_tolerance(scene)),
         "discharge_checks": str(s.discharge_checks),
         "bed_area": _num(COLUMN_WIDTH**2),
         "relaxation": _num(s.relaxation),
@@ -116,7 +117,7 @@ def case_values(scene: Scene, code: CodedSource) -> dict[str, str]:
         "mu_s": _num(mod.mu_s),
         "mu_2": _num(mod.mu_2),
         "I_0": _num(mod.I_0),
-        "shear_rate_floor": _num(s.regularization * ref.bed_shear_rate),
+        "shear_rate_floor": _num(shear_rate_floor(scene, ref)),
         "viscosity_cap": _num(s.viscosity_cap * ref.bed_viscosity),
         "code_include": code.include.rstrip("\n"),
         "code_add_sup": code.add_sup.rstrip("\n"),

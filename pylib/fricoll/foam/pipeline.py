@@ -28,6 +28,7 @@ from .case import COLUMN_WIDTH, coded_source, write_case
 from .environment import FoamEnvironment, find_openfoam
 from .fields import face_heights, latest_time, read_vector_field
 from .library_cache import _chown_tree, ensure_library
+from .numerics import discharge_tolerance, residual_tolerance, yield_excess
 from .reference import reference
 from .runner import run_app
 
@@ -86,6 +87,7 @@ def run_scene(
     plot: bool = True,
     env: FoamEnvironment | None = None,
     timeout_s: float | None = None,
+    vtk: bool = False,
 ) -> dict[str, Any]:
     """Run ``scene`` with OpenFOAM, write the outputs into ``out``, return the summary.
 
@@ -132,17 +134,17 @@ def run_scene(
             raise SolverError(
                 f"not converged: iteration limit {scene.solver.max_iterations} reached, the "
                 f"discharge still changes by {_discharge_change(monitor.discharges):.3g} per "
-                f"iteration (tolerance {scene.solver.discharge_tolerance:g}), Ux residual "
+                f"iteration (tolerance {discharge_tolerance(scene):g}), Ux residual "
                 f"{last_res:.3g}",
                 solve.command,
                 work,
                 work / "log.simpleFoam",
                 solve.tail,
             )
-        if not last_res <= scene.solver.tolerance:
+        if not last_res <= residual_tolerance(scene):
             raise SolverError(
                 f"not converged: the discharge is steady but the Ux residual {last_res:.3g} "
-                f"exceeds the tolerance {scene.solver.tolerance:g}",
+                f"exceeds the tolerance {residual_tolerance(scene):g}",
                 solve.command,
                 work,
                 work / "log.simpleFoam",
@@ -151,6 +153,13 @@ def run_scene(
         t = time.perf_counter()
         result = evaluate(scene, work)
         timings["read_results_s"] = time.perf_counter() - t
+        if vtk:
+            from .vtk_output import check_vtk, write_vtk
+
+            t = time.perf_counter()
+            vtk_info = check_vtk(write_vtk(env, work), result["_profile"]["u_foam_m_s"])
+            vtk_info["vtk_file"] = vtk_info["vtk_file"].replace(str(work), str(final_case))
+            timings["vtk_s"] = time.perf_counter() - t
     except SolverError as exc:
         if work != final_case:
             raise exc.moved(final_case) from None
@@ -170,6 +179,9 @@ def run_scene(
         "compiled": compiled,
         "cells": scene.mesh.cells,
         "grading": scene.mesh.grading,
+        "yield_excess": yield_excess(scene),
+        "discharge_tolerance_used": discharge_tolerance(scene),
+        "residual_tolerance_used": residual_tolerance(scene),
         **result,
         "openfoam_version": env.version,
         "case": str(final_case),
@@ -179,6 +191,11 @@ def run_scene(
         from .plots import plot_profile
 
         plot_profile(profile, scene, out / "profile.png")
+    if vtk:
+        from .vtk_output import render_column
+
+        summary.update(vtk_info)
+        summary["column_png"] = str(render_column(final_case, out / "column.png"))
     timings["outputs_s"] = time.perf_counter() - t
     summary["timings_s"] = timings
     summary["wall_time_s"] = time.perf_counter() - t_start

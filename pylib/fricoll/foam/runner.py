@@ -25,7 +25,10 @@ from .environment import FoamEnvironment
 
 TAIL_LINES = 30
 _TIME_LINE = re.compile(r"^Time = (\S+)$")
-_FATAL = re.compile(r"FOAM FATAL|Floating point exception|Segmentation fault|sigFpe|sigSegv")
+_FATAL = re.compile(  # not the banner's "trapFpe: Floating point exception trapping enabled"
+    r"FOAM FATAL|^\s*Floating point exception\s*$|sigFpe::sigHandler|sigSegv::sigHandler"
+    r"|Segmentation fault"
+)
 
 Monitor = Callable[[str], str | None]
 
