@@ -10,7 +10,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -25,8 +24,7 @@ from fricoll.direct_solver import (
     solve_direct,
     viscous_reference,
 )
-from fricoll.errors import OpenFOAMNotFound
-from fricoll.foam.environment import FoamEnvironment, find_openfoam
+from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.reference import reference
 from fricoll.local_law import LocalLaw
 from fricoll.scene import default_scene, load_scene
@@ -42,16 +40,6 @@ FOAM_VS_DIRECT = 1e-9
 # scene: the fluid stress mu gd takes over in a layer ~0.5 mm under the free surface.
 DEFAULT_MODEL_DIFFERENCE = -1.494e-3
 ORDER = 1.8  # observed order of the interior L2 error (issue target)
-
-
-@pytest.fixture(scope="session")
-def foam() -> FoamEnvironment:
-    try:
-        return find_openfoam()
-    except OpenFOAMNotFound as exc:
-        if os.environ.get("FRICOLL_REQUIRE_OPENFOAM") == "1" or os.environ.get("CI") == "true":
-            pytest.fail(f"OpenFOAM is required here: {exc}")
-        pytest.skip(str(exc))
 
 
 # --- direct solver, no OpenFOAM --------------------------------------------------------------

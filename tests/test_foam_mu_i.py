@@ -7,15 +7,13 @@ the surface velocity of 1.86); ours must stay under 0.5 % of the surface velocit
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from fricoll.compare import compare
-from fricoll.errors import OpenFOAMNotFound
-from fricoll.foam.environment import FoamEnvironment, find_openfoam
+from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.pipeline import run_scene
 from fricoll.mu_i import bagnold_flow
 from fricoll.scene import load_scene
@@ -24,16 +22,6 @@ pytestmark = pytest.mark.openfoam
 
 SCENE = Path(__file__).resolve().parents[1] / "scenes" / "sedfoam-avalanche-mu-i.toml"
 RMS_OVER_SURFACE_VELOCITY = 5e-3  # issue 4: under 0.5 % of the surface velocity
-
-
-@pytest.fixture(scope="module")
-def foam() -> FoamEnvironment:
-    try:
-        return find_openfoam()
-    except OpenFOAMNotFound as exc:
-        if os.environ.get("FRICOLL_REQUIRE_OPENFOAM") == "1" or os.environ.get("CI") == "true":
-            pytest.fail(f"OpenFOAM is required here: {exc}")
-        pytest.skip(str(exc))
 
 
 def test_sedfoam_avalanche_bagnold_profile(foam: FoamEnvironment, tmp_path: Path) -> None:

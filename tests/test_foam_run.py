@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import subprocess
 import sys
 import threading
@@ -18,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fricoll.errors import OpenFOAMNotFound, SolverError
-from fricoll.foam.environment import FoamEnvironment, find_openfoam
+from fricoll.errors import SolverError
+from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.pipeline import run_scene
 from fricoll.scene import default_scene, load_scene
 
@@ -33,16 +32,6 @@ INTERIOR_TOL = 5e-3
 # The bed shear stress is fixed by the momentum balance of the column; the law evaluated on the
 # solved bed gradient must return it to round-off.
 BED_STRESS_TOL = 1e-8
-
-
-@pytest.fixture(scope="session")
-def foam() -> FoamEnvironment:
-    try:
-        return find_openfoam()
-    except OpenFOAMNotFound as exc:
-        if os.environ.get("FRICOLL_REQUIRE_OPENFOAM") == "1" or os.environ.get("CI") == "true":
-            pytest.fail(f"OpenFOAM is required here: {exc}")
-        pytest.skip(str(exc))
 
 
 def _check_accuracy(summary: dict) -> None:

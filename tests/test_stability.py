@@ -10,15 +10,14 @@ except where FRICOLL_REQUIRE_OPENFOAM=1 or CI=true: there a missing OpenFOAM is 
 from __future__ import annotations
 
 import math
-import os
 import time
 from pathlib import Path
 
 import pytest
 
-from fricoll.errors import OpenFOAMNotFound, SolverError
+from fricoll.errors import SolverError
 from fricoll.foam import numerics
-from fricoll.foam.environment import FoamEnvironment, find_openfoam
+from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.pipeline import run_scene
 from fricoll.scene import default_scene
 from fricoll.stress import (
@@ -53,16 +52,6 @@ HARDEST = [
         dict(material="dry", slope="theta1+0.0001", h_over_R=200.0, cells=1280, grading=0.01),
     ),
 ]
-
-
-@pytest.fixture(scope="session")
-def foam() -> FoamEnvironment:
-    try:
-        return find_openfoam()
-    except OpenFOAMNotFound as exc:
-        if os.environ.get("FRICOLL_REQUIRE_OPENFOAM") == "1" or os.environ.get("CI") == "true":
-            pytest.fail(f"OpenFOAM is required here: {exc}")
-        pytest.skip(str(exc))
 
 
 def _q(spec: Spec, out: Path, env: FoamEnvironment) -> float:

@@ -140,6 +140,11 @@ def plan(quick: bool, scenes: list[str]) -> list[Variant]:
             out.append(Variant(DEFAULT_KEY, n, 1.0, "refinement"))
         for n in (10, 40, 160):
             out.append(Variant(DEFAULT_KEY, n, 0.2, "refinement"))
+        from .scene import Mesh
+
+        mesh = Mesh()  # the default mesh, for the overhead and target rows
+        if (mesh.cells, mesh.grading) not in {(v.cells, v.grading) for v in out}:
+            out.append(Variant(DEFAULT_KEY, mesh.cells, mesh.grading, "refinement"))
         out += [Variant(s, 40, 1.0, "refinement") for s in scenes if s != DEFAULT_KEY]
         out.append(Variant(DEFAULT_KEY, 40, 0.2, "settings", initial="theory"))
         out.append(Variant(DEFAULT_KEY, 40, 0.2, "settings", linearization="picard"))

@@ -76,8 +76,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--json", action="store_true", help="print the summary as JSON")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--no-plot", action="store_true", help="skip profile.png")
-    r.add_argument("--vtk", action="store_true",
-                   help="also write VTK (case/VTK/, checked with meshio) and column.png (pyvista)")
+    r.add_argument(
+        "--vtk",
+        action="store_true",
+        help="also write VTK (case/VTK/, checked with meshio) and column.png (pyvista)",
+    )
     r.set_defaults(func=cmd_run)
 
     d = sub.add_parser("doctor", help="show the OpenFOAM installation fricoll will use")

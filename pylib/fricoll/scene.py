@@ -109,7 +109,7 @@ class BoundaryLayer:
 class Mesh:
     """1-D column of the uniform channel (blockMesh)."""
 
-    cells: int = 160  #: cells across the depth (default from docs/benchmarks.md)
+    cells: int = 640  #: cells across the depth (default from docs/benchmarks.md)
     grading: float = 0.2  #: top-cell height / bed-cell height (< 1 refines the free surface)
 
 

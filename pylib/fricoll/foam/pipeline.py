@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import FricollError, SolverError
 from ..local_law import LocalLaw
 from ..scene import Scene
-from .case import COLUMN_WIDTH, coded_source, write_case
+from .case import coded_source, write_case
 from .environment import FoamEnvironment, find_openfoam
 from .fields import face_heights, latest_time, read_vector_field
 from .library_cache import _chown_tree, ensure_library
@@ -34,7 +34,7 @@ from .runner import run_app
 
 INTERIOR_FRACTION = 0.9  # cells with y/h <= 0.9 count as interior (the surface is singular)
 _RESIDUAL = re.compile(r"Solving for (U[xyz]), Initial residual = (\S+),")
-_DISCHARGE = re.compile(r"volIntegrate\(\S*\) of U = \((\S+) ")
+_DISCHARGE = re.compile(r"^fricoll: discharge (\S+) ")  # printed by granularStressCorrect.C
 _CONVERGED = re.compile(r"^fricoll: converged in")
 BLOW_UP_FACTOR = 1e6  # |q| above this times the theory's q: diverged
 
@@ -56,7 +56,7 @@ class SimpleMonitor:
             if m.group(1) == "Ux":
                 self.residuals.append(r)
         elif (m := _DISCHARGE.search(line)) is not None:
-            q = float(m.group(1)) / COLUMN_WIDTH**2
+            q = float(m.group(1))
             if not math.isfinite(q):
                 return f"diverged: discharge is {m.group(1)}"
             if abs(q) > BLOW_UP_FACTOR * abs(self.q_theory):

@@ -37,9 +37,13 @@ def check_vtk(path: Path, u_exact: np.ndarray) -> dict[str, Any]:
     u = np.concatenate([np.asarray(block)[:, 0] for block in mesh.cell_data["U"]])
     if u.size != u_exact.size:
         raise FricollError(f"{path}: {u.size} cells, expected {u_exact.size}")
-    return {"vtk_file": str(path), "vtk_cells": int(u.size),
-            "vtk_max_rel_diff_to_ascii": float(np.max(np.abs(u - u_exact) /
-                                                      np.maximum(np.abs(u_exact), 1e-300)))}
+    return {
+        "vtk_file": str(path),
+        "vtk_cells": int(u.size),
+        "vtk_max_rel_diff_to_ascii": float(
+            np.max(np.abs(u - u_exact) / np.maximum(np.abs(u_exact), 1e-300))
+        ),
+    }
 
 
 def render_column(case: Path, out_png: Path) -> Path:
@@ -59,9 +63,17 @@ def render_column(case: Path, out_png: Path) -> Path:
     h = y1 - y0
     internal = internal.scale([0.3 * h / (x1 - x0), 1.0, 0.3 * h / (z1 - z0)])  # slender
     plotter = pv.Plotter(off_screen=True, window_size=(420, 800))
-    plotter.add_mesh(internal, scalars="u_x", cmap="viridis",
-                     scalar_bar_args={"title": "u [m/s]", "vertical": True,
-                                      "position_x": 0.72, "position_y": 0.1})
+    plotter.add_mesh(
+        internal,
+        scalars="u_x",
+        cmap="viridis",
+        scalar_bar_args={
+            "title": "u [m/s]",
+            "vertical": True,
+            "position_x": 0.72,
+            "position_y": 0.1,
+        },
+    )
     plotter.view_xy()
     plotter.reset_camera()
     plotter.screenshot(str(out_png))
