@@ -26,7 +26,6 @@ import itertools
 import json
 import math
 import os
-import platform
 import re
 import shutil
 import statistics
@@ -39,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import FricollError
+from .jsonout import json_safe, machine_info
 
 DEFAULT_OUT = "fricoll-out/bench"
 DEFAULT_KEY = "default"
@@ -948,34 +948,6 @@ def write_csv(rows: list[dict[str, Any]], path: Path) -> Path:
     return path
 
 
-def machine_info() -> dict[str, Any]:
-    cpu = ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    osname = platform.platform()
-    try:
-        for line in Path("/etc/os-release").read_text().splitlines():
-            if line.startswith("PRETTY_NAME="):
-                osname = line.split("=", 1)[1].strip('"')
-    except OSError:
-        pass
-    aff = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
-    return {
-        "nproc": os.cpu_count(),
-        "cpu_model": cpu,
-        "os": osname,
-        "kernel": platform.release(),
-        "python": platform.python_version(),
-        "cpu_affinity": aff,
-        "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-    }
-
-
 def _pyplot():
     import matplotlib
 
@@ -1188,16 +1160,6 @@ def plot_convergence(rows: list[dict[str, Any]], orders: dict[str, Any], path: P
     return path
 
 
-def _clean(o: Any) -> Any:
-    if isinstance(o, float) and not math.isfinite(o):
-        return None
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, list | tuple):
-        return [_clean(v) for v in o]
-    return o
-
-
 # --- the command -----------------------------------------------------------------------------
 
 
@@ -1277,7 +1239,7 @@ def run_bench(
     plot_pareto(bench.rows, out / "pareto.png", default_name)
     plot_convergence(bench.rows, bench.info["observed_orders"], out / "convergence.png")
     bench.info["bench_wall_time_s"] = time.perf_counter() - t_start
-    (out / "bench.json").write_text(json.dumps(_clean(bench.info), indent=2) + "\n")
+    (out / "bench.json").write_text(json.dumps(json_safe(bench.info), indent=2) + "\n")
     return bench
 
 
@@ -1326,7 +1288,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--quick",
         action="store_true",
-        help="a small real benchmark for CI (under a minute): default scene to 160 cells",
+        help="a small real benchmark for CI (under a minute): default scene from 10 to 160 "
+        "cells plus the default mesh, two other scenes at 40 cells",
     )
     p.add_argument("--out", metavar="DIR", default=DEFAULT_OUT, help=f"default {DEFAULT_OUT}")
     p.add_argument(

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 from typing import Any
 
 from . import __version__
 from .errors import FricollError, SceneError
+from .jsonout import json_safe
 from .scene import Scene, default_scene, load_scene
 
 
@@ -27,19 +27,8 @@ def _json_default(o: Any) -> Any:
     return str(o)
 
 
-def _clean(o: Any) -> Any:
-    """Replace non-finite floats (invalid JSON) by None."""
-    if isinstance(o, float) and not math.isfinite(o):
-        return None
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, list | tuple):
-        return [_clean(v) for v in o]
-    return o
-
-
 def dumps(obj: Any) -> str:
-    return json.dumps(_clean(obj), indent=2, default=_json_default)
+    return json.dumps(json_safe(obj), indent=2, default=_json_default)
 
 
 def cmd_theory(args: argparse.Namespace) -> int:

@@ -32,7 +32,6 @@ from __future__ import annotations
 import argparse
 import csv
 import math
-import platform
 import re
 import shutil
 import sys
@@ -41,6 +40,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
+from .jsonout import machine_info
 from .scene import Scene, default_scene, parse_scene
 
 # --- targets (issue "stress") ------------------------------------------------------------------
@@ -757,23 +757,12 @@ def _md(text: Any) -> str:
 
 
 def machine() -> str:
-    import os
-
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        affinity = sorted(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        affinity = []
+    """One line describing the machine (for stress.md)."""
+    m = machine_info()
     return (
-        f"{cpu}, {os.cpu_count()} cores, run on core(s) {','.join(map(str, affinity))}; "
-        f"{platform.system()} {platform.release()}, Python {platform.python_version()}"
+        f"{m['cpu_model']}, {m['nproc']} cores, run on core(s) "
+        f"{','.join(map(str, m['cpu_affinity']))}; {m['os']}, Linux {m['kernel']}, "
+        f"Python {m['python']}"
     )
 
 

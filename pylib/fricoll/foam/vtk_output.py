@@ -57,12 +57,12 @@ def render_column(case: Path, out_png: Path) -> Path:
     foam.touch()
     reader = pv.OpenFOAMReader(str(foam))
     reader.set_active_time_value(reader.time_values[-1])
-    internal = reader.read()["internalMesh"]
+    internal: Any = reader.read()["internalMesh"]
     internal["u_x"] = np.asarray(internal.cell_data["U"])[:, 0]
     x0, x1, y0, y1, z0, z1 = internal.bounds
     h = y1 - y0
     internal = internal.scale([0.3 * h / (x1 - x0), 1.0, 0.3 * h / (z1 - z0)])  # slender
-    plotter = pv.Plotter(off_screen=True, window_size=(420, 800))
+    plotter: Any = pv.Plotter(off_screen=True, window_size=[420, 800])
     plotter.add_mesh(
         internal,
         scalars="u_x",
