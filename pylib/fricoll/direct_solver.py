@@ -75,6 +75,14 @@ class DirectSolution:
         return float(np.sum(self.u * self.cell_heights))
 
 
+def _grid(scene: Scene, cells: int | None, grading: float | None):
+    """(cells, face heights, cell centres) of the scene's column, or of an overridden mesh."""
+    N = scene.mesh.cells if cells is None else cells
+    grad = scene.mesh.grading if grading is None else grading
+    faces = graded_faces(scene.channel.depth, N, grad)
+    return N, faces, 0.5 * (faces[:-1] + faces[1:])
+
+
 def _law(scene: Scene, fluid_viscosity: float | None) -> LocalLaw:
     law = LocalLaw.from_scene(scene)
     if fluid_viscosity is not None:
@@ -116,11 +124,8 @@ def solve_direct(
     from scipy.linalg import solve_banded
 
     t0 = time.perf_counter()
-    n = scene.mesh.cells if cells is None else cells
-    grad = scene.mesh.grading if grading is None else grading
+    n, faces, yc = _grid(scene, cells, grading)
     law = _law(scene, fluid_viscosity)
-    faces = graded_faces(scene.channel.depth, n, grad)
-    yc = 0.5 * (faces[:-1] + faces[1:])
     dy = np.diff(faces)
     dist = np.empty(n)  # centre-to-centre distance across each face, bed face included
     dist[0] = yc[0] - faces[0]
@@ -163,7 +168,8 @@ def solve_direct(
             return DirectSolution(faces, u, it, time.perf_counter() - t0, rnorm / scale)
         prev = change
     raise RuntimeError(
-        f"direct solve of {scene.name} ({n} cells, grading {grad:g}) did not converge in "
+        f"direct solve of {scene.name} ({n} cells, top cell {faces[-1] - faces[-2]:.3g} m) "
+        "did not converge in "
         f"{max_iterations} Newton iterations (residual {rnorm / scale:.3g})"
     )
 
@@ -197,13 +203,10 @@ def replay_simple(
 
     from .foam.numerics import discharge_tolerance
 
-    n = scene.mesh.cells if cells is None else cells
-    grad = scene.mesh.grading if grading is None else grading
+    n, faces, yc = _grid(scene, cells, grading)
     s = scene.solver
     tol = discharge_tolerance(scene)  # the dictionary's value (raised near theta_1)
     law = _law(scene, None)
-    faces = graded_faces(scene.channel.depth, n, grad)
-    yc = 0.5 * (faces[:-1] + faces[1:])
     dy = np.diff(faces)
     dist = np.concatenate([[yc[0] - faces[0]], np.diff(yc)])
     sig_f = law.sigma_eff(faces[:-1])
@@ -252,11 +255,8 @@ def solve_by_flux_inversion(
     velocities follow by summing gd_f times the centre distances up from the no-slip bed.
     """
     t0 = time.perf_counter()
-    n = scene.mesh.cells if cells is None else cells
-    grad = scene.mesh.grading if grading is None else grading
+    _, faces, yc = _grid(scene, cells, grading)
     law = _law(scene, fluid_viscosity)
-    faces = graded_faces(scene.channel.depth, n, grad)
-    yc = 0.5 * (faces[:-1] + faces[1:])
     dist = np.concatenate([[yc[0] - faces[0]], np.diff(yc)])
     u = np.cumsum(_shear_rate(law, faces[:-1]) * dist)
     F, _ = _fluxes(law, u, law.sigma_eff(faces[:-1]), dist)
