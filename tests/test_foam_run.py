@@ -179,3 +179,34 @@ def test_vtk_on_request(foam: FoamEnvironment, tmp_path: Path) -> None:
     assert (out / "column.png").read_bytes()[:4] == b"\x89PNG"
     plain = run_scene(default_scene(), tmp_path / "plain", progress=False, plot=False, env=foam)
     assert "vtk_file" not in plain and not (tmp_path / "plain" / "case" / "VTK").exists()
+
+
+def test_ctrl_c_stops_and_keeps_the_case(foam: FoamEnvironment, tmp_path: Path) -> None:
+    import signal
+    import time
+
+    # picard with strong under-relaxation just above theta1 on 2000 cells: far from converging
+    # within the few seconds before the interrupt
+    slow = tmp_path / "slow.toml"
+    slow.write_text(
+        (SCENES / "glass-beads-water.toml").read_text().replace("slope = 25.0", "slope = 15.6")
+        + '\n[mesh]\ncells = 2000\n\n[solver]\nlinearization = "picard"\nrelaxation = 0.3\n'
+        "max_iterations = 1000000\n"
+    )
+    exe = Path(sys.executable).with_name("fricoll")
+    out = tmp_path / "slow"
+    proc = subprocess.Popen(
+        [str(exe), "run", str(slow), "--out", str(out), "--quiet"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(4.0)
+    assert proc.poll() is None, "the slow run ended before the interrupt"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "interrupted" in err
+    case = out / "case"
+    assert (case / "log.simpleFoam").is_file() and "Time =" in (case / "log.simpleFoam").read_text()
+    assert (case / "system" / "fvOptions").is_file() and (case / "scene.toml").is_file()
+    assert not (out / "summary.json").exists()
