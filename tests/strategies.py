@@ -13,6 +13,17 @@ from hypothesis import strategies as st
 
 from fricoll.scene import Scene, parse_scene
 
+# The profile CSV columns issue 2 names (a contract: spelled here, not taken from fricoll).
+PROFILE_COLUMNS = [
+    "y_m",
+    "u_m_s",
+    "shear_rate_1_s",
+    "shear_stress_Pa",
+    "effective_normal_stress_Pa",
+    "granular_pressure_Pa",
+    "coulomb_number",
+]
+
 
 def _fraction(lo: float, hi: float) -> st.SearchStrategy[float]:
     return st.floats(lo, hi, allow_nan=False, allow_infinity=False)

@@ -13,19 +13,12 @@ import pytest
 
 from fricoll.cli import main
 from fricoll.scene import Mesh, Solver, default_scene, scene_to_toml
+from strategies import PROFILE_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "scenes"
 FRICOLL = Path(sys.executable).with_name("fricoll")
-COLUMNS = [
-    "y_m",
-    "u_m_s",
-    "shear_rate_1_s",
-    "shear_stress_Pa",
-    "effective_normal_stress_Pa",
-    "granular_pressure_Pa",
-    "coulomb_number",
-]
+COLUMNS = PROFILE_COLUMNS
 
 # glass beads in water, 25 deg, 10 cm (see test_theory.py for the arithmetic)
 GB_V = math.sqrt(

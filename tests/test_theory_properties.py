@@ -11,7 +11,7 @@ from scipy import integrate
 
 from fricoll import theory as th
 from fricoll.flow import ChannelFlow, channel_flow
-from strategies import fc_scenes
+from strategies import PROFILE_COLUMNS, fc_scenes
 
 PROPS = settings(max_examples=60, deadline=None)
 
@@ -182,15 +182,7 @@ def test_profile_columns_are_consistent(scene, n) -> None:
     f = channel_flow(scene)
     prof = f.profile(profile_points(f.h, n))
     cols = prof.columns()
-    assert list(cols) == [
-        "y_m",
-        "u_m_s",
-        "shear_rate_1_s",
-        "shear_stress_Pa",
-        "effective_normal_stress_Pa",
-        "granular_pressure_Pa",
-        "coulomb_number",
-    ]
+    assert list(cols) == PROFILE_COLUMNS
     assert all(v.shape == (n,) for v in cols.values())
     assert all(np.all(np.isfinite(v)) for v in cols.values())
     assert np.allclose(prof.shear_rate_1_s, f.velocity_scale / (f.h - prof.y_m), rtol=1e-12)

@@ -530,13 +530,33 @@ _PHASES = (
 )
 
 
+class _PhaseMarker:
+    """simpleFoam monitor that timestamps the phases of a run from its output lines."""
+
+    def __init__(self) -> None:
+        self.t0 = time.perf_counter()
+        self.marks: dict[str, float] = {}
+        self.iterations = 0
+
+    def __call__(self, line: str) -> None:
+        now = time.perf_counter() - self.t0
+        s = line.strip()
+        for text, key in _PHASES:
+            if s == text or (text == "Create time" and s.startswith(text)):
+                self.marks.setdefault(key, now)
+        if s.startswith("Time = "):
+            self.iterations += 1
+        if s.startswith("fricoll: converged"):
+            self.marks["converged_s"] = now
+
+
 def _simplefoam_phases(env, case: Path, repeats: int) -> dict[str, float]:
     """Re-run simpleFoam on a finished case with line-buffered output and timestamp its phases.
 
     ``stdbuf -oL`` makes OpenFOAM's stdout line-buffered so each line arrives when printed.
     """
     from .foam.fields import time_dirs
-    from .foam.library_cache import _chown_tree
+    from .foam.runner import run_app
 
     parent = env.work_root or case.parent
     work = Path(tempfile.mkdtemp(prefix="bench-phases-", dir=parent))
@@ -544,40 +564,24 @@ def _simplefoam_phases(env, case: Path, repeats: int) -> dict[str, float]:
     try:
         for part in ("system", "constant", "0", "dynamicCode"):
             shutil.copytree(case / part, work / part, symlinks=True)
-        os.chmod(work, 0o755)
-        _chown_tree(work, env)
+        env.hand_over(work)
         for _ in range(repeats):
             for t, p in time_dirs(work):
                 if t > 0:
                     shutil.rmtree(p)
-            cmd = env.command(["stdbuf", "-oL", "simpleFoam", "-case", str(work)])
-            marks: dict[str, float] = {}
-            iters = 0
-            t0 = time.perf_counter()
-            proc = subprocess.Popen(
-                cmd,
-                cwd=work,
-                env={**env.env, "PWD": str(work)},
-                stdout=subprocess.PIPE,
-                stderr=subprocess.STDOUT,
-                text=True,
-                bufsize=1,
+            marker = _PhaseMarker()
+            run_app(
+                env,
+                "simpleFoam",
+                work,
+                monitor=marker,
+                launcher=("stdbuf", "-oL"),
+                log_name="log.phases",
             )
-            assert proc.stdout is not None
-            for line in proc.stdout:
-                now = time.perf_counter() - t0
-                s = line.strip()
-                for text, key in _PHASES:
-                    if s == text or (text == "Create time" and s.startswith(text)):
-                        marks.setdefault(key, now)
-                if s.startswith("Time = "):
-                    iters += 1
-                if s.startswith("fricoll: converged"):
-                    marks["converged_s"] = now
-            proc.wait()
-            end = time.perf_counter() - t0
-            if proc.returncode != 0 or "converged_s" not in marks:
-                raise FricollError(f"instrumented simpleFoam run failed in {work}")
+            marks, iters = marker.marks, marker.iterations
+            end = time.perf_counter() - marker.t0
+            if "converged_s" not in marks:
+                raise FricollError(f"instrumented simpleFoam run did not converge in {work}")
             ph = {
                 "process_start_s": marks["process_start_s"],
                 "setup_s": marks["setup_s"] - marks["process_start_s"],

@@ -1,6 +1,6 @@
 """Command line: ``fricoll theory | run | bench | stress | compare | doctor``.
 
-Heavy libraries (pandas, matplotlib, pyvista) are imported inside the commands that use them, so
+Heavy libraries (matplotlib, pyvista, PyFoam) are imported inside the commands that use them, so
 ``fricoll --help`` answers at once. Errors meant for the user are printed without a traceback and
 give exit status 2 (bad input) or 1 (failed run).
 """

@@ -555,11 +555,10 @@ def viscous_discharge_deficit(scene: Scene) -> float:
     if scene.model.closure == "mu-i":
         return 0.0
     m, c, mod = scene.material, scene.channel, scene.model
-    k = k_of(m, mod)
-    excess = math.tan(c.theta) - k * m.buoyant_density / m.mixture_density
-    if excess <= 0:
+    ratio = m.buoyant_density / m.mixture_density
+    V = float(th.velocity_scale(mod.A, m.radius, c.gravity, c.theta, k_of(m, mod), ratio))
+    if not V > 0:  # NaN below theta1
         return 0.0
-    V = mod.A * math.sqrt(c.gravity * m.radius * math.cos(c.theta) * excess)
     delta = math.sqrt(m.fluid_viscosity * m.radius * mod.A**2 / (m.mixture_density * V))
     return 1.198 * delta / c.depth
 

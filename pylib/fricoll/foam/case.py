@@ -17,8 +17,6 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from .. import __version__
 from ..scene import Scene, scene_to_toml
 from .numerics import discharge_tolerance, residual_tolerance, shear_rate_floor
@@ -162,8 +160,3 @@ def write_case(scene: Scene, case: Path, code: CodedSource | None = None) -> Pat
     (case / "fricoll-case.json").write_text(json.dumps(meta, indent=2) + "\n")
     (case / "case.foam").touch()
     return case
-
-
-def faces_of(scene: Scene) -> np.ndarray:
-    """Face heights that blockMesh will make for ``scene`` [m]."""
-    return graded_faces(scene.channel.depth, scene.mesh.cells, scene.mesh.grading)

@@ -39,11 +39,19 @@ class FoamEnvironment:
             return list(argv)
         return ["runuser", "-u", self.account, "--", *argv]
 
-    def uid_gid(self) -> tuple[int, int] | None:
+    def hand_over(self, root: Path) -> None:
+        """Give ``root`` and everything below it to the solver account (no-op without one).
+
+        The account runs the applications, which write time folders and ``dynamicCode/``.
+        """
         if self.account is None:
-            return None
+            return
         pw = pwd.getpwnam(self.account)
-        return pw.pw_uid, pw.pw_gid
+        os.chmod(root, 0o755)
+        for dirpath, _dirnames, filenames in os.walk(root):
+            os.chown(dirpath, pw.pw_uid, pw.pw_gid)
+            for f in filenames:
+                os.chown(os.path.join(dirpath, f), pw.pw_uid, pw.pw_gid)
 
 
 def _env_file() -> Path:

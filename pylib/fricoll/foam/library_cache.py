@@ -51,16 +51,6 @@ def _locked(path: Path):
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-def _chown_tree(root: Path, env: FoamEnvironment) -> None:
-    ids = env.uid_gid()
-    if ids is None:
-        return
-    for dirpath, _dirnames, filenames in os.walk(root):
-        os.chown(dirpath, *ids)
-        for f in filenames:
-            os.chown(os.path.join(dirpath, f), *ids)
-
-
 def _compile(env: FoamEnvironment, case: Path) -> Path:
     """Compile by one iteration of a copy of ``case``; return the built library."""
     scratch_parent = env.work_root or Path(tempfile.gettempdir())
@@ -69,8 +59,7 @@ def _compile(env: FoamEnvironment, case: Path) -> Path:
         for part in ("system", "constant", "0"):
             shutil.copytree(case / part, scratch / part)
         _one_iteration(scratch / "system" / "controlDict")
-        os.chmod(scratch, 0o755)
-        _chown_tree(scratch, env)
+        env.hand_over(scratch)
         run_app(env, "blockMesh", scratch)
         run_app(env, "simpleFoam", scratch, log_name="log.compile")
         libs = sorted(lib_dir(scratch, env).glob(f"lib{CODE_NAME}_*.so"))
@@ -102,7 +91,8 @@ def _one_iteration(control: Path) -> None:
 
 
 def ensure_library(env: FoamEnvironment, code: CodedSource, case: Path) -> bool:
-    """Place the compiled library into ``case``; compile it first on a cache miss.
+    """Place the compiled library into ``case`` (owned by the solver account); compile it
+    first on a cache miss.
 
     Returns True when this call compiled.
     """
@@ -125,4 +115,5 @@ def ensure_library(env: FoamEnvironment, code: CodedSource, case: Path) -> bool:
     dest = lib_dir(case, env)
     dest.mkdir(parents=True, exist_ok=True)
     shutil.copy2(lib, dest / lib.name)
+    env.hand_over(case / "dynamicCode")  # OpenFOAM writes there too
     return compiled

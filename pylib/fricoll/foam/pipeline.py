@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
 import shutil
 import time
@@ -27,7 +26,7 @@ from ..scene import Scene
 from .case import coded_source, write_case
 from .environment import FoamEnvironment, find_openfoam
 from .fields import face_heights, latest_time, read_vector_field
-from .library_cache import _chown_tree, ensure_library
+from .library_cache import ensure_library
 from .numerics import discharge_tolerance, residual_tolerance, yield_excess
 from .reference import reference
 from .runner import run_app
@@ -108,14 +107,11 @@ def run_scene(
     try:
         t = time.perf_counter()
         write_case(scene, work, code)
-        if env.work_root is not None:
-            os.chmod(work, 0o755)
-            _chown_tree(work, env)
+        if work != final_case:
+            env.hand_over(work)
         timings["write_case_s"] = time.perf_counter() - t
         t = time.perf_counter()
         compiled = ensure_library(env, code, work)
-        if env.work_root is not None:
-            _chown_tree(work / "dynamicCode", env)
         timings["library_s"] = time.perf_counter() - t
         mesh = run_app(env, "blockMesh", work)
         timings["blockMesh_s"] = mesh.wall_time_s

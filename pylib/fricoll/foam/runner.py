@@ -53,14 +53,17 @@ def run_app(
     progress_total: int | None = None,
     log_name: str | None = None,
     timeout_s: float | None = None,
+    launcher: tuple[str, ...] = (),
 ) -> AppRun:
     """Run ``app`` on ``case``; raise SolverError on failure or when ``monitor`` objects.
 
     With ``timeout_s`` the application is stopped after that many seconds of wall time and
     the cause is ``timed out: ...``: a run can never hang, even one that stops printing.
+    ``launcher`` goes before the application, e.g. ``("stdbuf", "-oL")`` for line-buffered
+    output when the monitor timestamps lines.
     """
     log = case / (log_name or f"log.{app}")
-    cmd = env.command([app, "-case", str(case), *args])
+    cmd = env.command([*launcher, app, "-case", str(case), *args])
     tail: deque[str] = deque(maxlen=TAIL_LINES)
     bar = _progress(app, progress_total)
     last_time: str | None = None
