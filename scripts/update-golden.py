@@ -7,8 +7,8 @@ Run after a deliberate change to the case templates or the C++; review the diff 
 import shutil
 from pathlib import Path
 
+from fricoll.core.scene import default_scene
 from fricoll.foam.case import write_case
-from fricoll.scene import default_scene
 
 GOLDEN = Path(__file__).resolve().parents[1] / "tests" / "golden" / "glass-beads-water"
 

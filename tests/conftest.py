@@ -10,7 +10,7 @@ import os
 
 import pytest
 
-from fricoll.errors import OpenFOAMNotFound
+from fricoll.base.errors import OpenFOAMNotFound
 from fricoll.foam.environment import FoamEnvironment, find_openfoam
 
 

@@ -11,7 +11,7 @@ from typing import Any
 
 from hypothesis import strategies as st
 
-from fricoll.scene import Scene, parse_scene
+from fricoll.core.scene import Scene, parse_scene
 
 # The profile CSV columns issue 2 names (a contract: spelled here, not taken from fricoll).
 PROFILE_COLUMNS = [

@@ -15,8 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fricoll.bench import CSV_COLUMNS, observed_orders
-from fricoll.direct_solver import (
+from fricoll.core.local_law import LocalLaw
+from fricoll.core.reference import reference
+from fricoll.core.scene import default_scene, load_scene
+from fricoll.foam.environment import FoamEnvironment
+from fricoll.solvers.direct import (
     bed_shear_stress,
     profile_errors,
     replay_simple,
@@ -24,10 +27,7 @@ from fricoll.direct_solver import (
     solve_direct,
     viscous_reference,
 )
-from fricoll.foam.environment import FoamEnvironment
-from fricoll.foam.reference import reference
-from fricoll.local_law import LocalLaw
-from fricoll.scene import default_scene, load_scene
+from fricoll.studies.bench import CSV_COLUMNS, observed_orders
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 # Newton stops at a relative step of 1e-14; the discrete solutions of different starts and of
@@ -154,7 +154,7 @@ def test_observed_orders() -> None:
 
 @pytest.fixture(scope="module")
 def quick_bench(foam: FoamEnvironment, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from fricoll.cli import main
+    from fricoll.cli.main import main
 
     out = tmp_path_factory.mktemp("bench")
     assert main(["bench", "--quick", "--out", str(out)]) == 0

@@ -11,7 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import integrate
 
-from fricoll.boundary_layer import (
+from fricoll.base.errors import BoundaryLayerError
+from fricoll.core.boundary_layer import (
     LayerParameters,
     composite_profile,
     f1,
@@ -23,8 +24,7 @@ from fricoll.boundary_layer import (
     radial_distribution,
     solve_for_discharge,
 )
-from fricoll.errors import BoundaryLayerError
-from fricoll.scene import default_scene
+from fricoll.core.scene import default_scene
 from strategies import fc_scenes
 
 SQRT_PI = math.sqrt(math.pi)
@@ -226,7 +226,9 @@ def test_layer_velocity_profile_matches_A9_and_integrates_to_layer_flux(scene) -
     yf, uf = fine.y_m[fine.in_layer], fine.u_m_s[fine.in_layer]
     dudy = (-3 * uf[0] + 4 * uf[1] - uf[2]) / (2 * (yf[1] - yf[0]))
     a9 = (14 - 6 * p.e) / SQRT_PI * math.tan(p.theta) * p.phi * math.sqrt(sol.T0_m2_s2) / p.D
-    assert close(dudy, a9, 1e-6)
+    # truncation error of the one-sided difference: up to ~1e-6 in steep layers (hypothesis
+    # found 1.04e-6 with 2001 points over half the layer), far below a wrong (A9)
+    assert close(dudy, a9, 1e-5)
     yl, ul = y[layer], u[layer]
     # the solid fraction decays as (A15), phi_bar at the interface
     assert close(phi[layer][0], p.phi, 1e-15)
@@ -257,7 +259,7 @@ def test_layer_velocity_profile_matches_A9_and_integrates_to_layer_flux(scene) -
 @PROPS
 @given(fc_scenes())
 def test_core_shear_rate_at_interface_is_A20(scene) -> None:
-    from fricoll.flow import channel_flow
+    from fricoll.core.flow import channel_flow
 
     p = LayerParameters.from_scene(scene)
     sol = for_depth(p, scene.channel.depth)

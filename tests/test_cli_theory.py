@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from fricoll.cli import main
-from fricoll.scene import Mesh, Solver, default_scene, scene_to_toml
+from fricoll.cli.main import main
+from fricoll.core.scene import Mesh, Solver, default_scene, scene_to_toml
 from strategies import PROFILE_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fricoll.core.reference import graded_faces
+from fricoll.core.scene import default_scene, load_scene, parse_scene
 from fricoll.foam.case import coded_source, write_case
 from fricoll.foam.fields import face_heights, read_vector_field
-from fricoll.foam.reference import graded_faces
-from fricoll.scene import default_scene, load_scene, parse_scene
 
 GOLDEN = Path(__file__).parent / "golden" / "glass-beads-water"
 SCENES = Path(__file__).resolve().parents[1] / "scenes"

@@ -12,11 +12,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fricoll.compare import compare
+from fricoll.core.mu_i import bagnold_flow
+from fricoll.core.scene import load_scene
+from fricoll.foam.column import run_scene
 from fricoll.foam.environment import FoamEnvironment
-from fricoll.foam.pipeline import run_scene
-from fricoll.mu_i import bagnold_flow
-from fricoll.scene import load_scene
+from fricoll.studies.compare import compare
 
 pytestmark = pytest.mark.openfoam
 

@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fricoll.errors import SolverError
+from fricoll.base.errors import SolverError
+from fricoll.core.scene import default_scene, load_scene
+from fricoll.foam.column import run_scene
 from fricoll.foam.environment import FoamEnvironment
-from fricoll.foam.pipeline import run_scene
-from fricoll.scene import default_scene, load_scene
 
 pytestmark = pytest.mark.openfoam
 

@@ -10,8 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import integrate
 
-from fricoll.mu_i import bagnold_flow, friction, inertial_number
-from fricoll.scene import default_scene
+from fricoll.core.mu_i import bagnold_flow, friction, inertial_number
+from fricoll.core.scene import default_scene
 from strategies import mu_i_scenes
 
 PROPS = settings(max_examples=60, deadline=None)

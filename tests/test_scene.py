@@ -13,8 +13,8 @@ from typing import Any
 
 import pytest
 
-from fricoll.errors import SceneError
-from fricoll.scene import (
+from fricoll.base.errors import SceneError
+from fricoll.core.scene import (
     Mesh,
     Scene,
     Solver,

@@ -15,12 +15,12 @@ from pathlib import Path
 
 import pytest
 
-from fricoll.errors import SolverError
-from fricoll.foam import numerics
+from fricoll.base.errors import SolverError
+from fricoll.core.scene import default_scene
+from fricoll.core import numerics
+from fricoll.foam.column import run_scene
 from fricoll.foam.environment import FoamEnvironment
-from fricoll.foam.pipeline import run_scene
-from fricoll.scene import default_scene
-from fricoll.stress import (
+from fricoll.studies.stress import (
     INITIAL_SPREAD_TOL,
     REGULARIZATION_TOL,
     Spec,

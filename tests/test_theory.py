@@ -1,7 +1,8 @@
 """Hand-checked values of the frictional-collisional theory (Ancey & Evesque 2000, sec. IV).
 
 Every expected number is worked out below from the scene's inputs with the paper's equations
-(regrouped as in the module docstring of fricoll.theory); none is copied from the code under test.
+(regrouped as in the module docstring of fricoll.core.theory); none is copied from the code
+under test.
 Literals quoted in comments were obtained with a pocket calculator from those expressions.
 """
 
@@ -13,9 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fricoll import theory as th
-from fricoll.flow import channel_flow, profile_points
-from fricoll.scene import default_scene, load_scene
+from fricoll.core import theory as th
+from fricoll.core.flow import channel_flow, profile_points
+from fricoll.core.scene import default_scene, load_scene
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 G = 9.81

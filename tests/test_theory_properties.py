@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import integrate
 
-from fricoll import theory as th
-from fricoll.flow import ChannelFlow, channel_flow
+from fricoll.core import theory as th
+from fricoll.core.flow import ChannelFlow, channel_flow
 from strategies import PROFILE_COLUMNS, fc_scenes
 
 PROPS = settings(max_examples=60, deadline=None)
@@ -177,7 +177,7 @@ def test_cell_means_integrate_to_discharge(scene, inner) -> None:
 @PROPS
 @given(fc_scenes(), st.integers(2, 300))
 def test_profile_columns_are_consistent(scene, n) -> None:
-    from fricoll.flow import profile_points
+    from fricoll.core.flow import profile_points
 
     f = channel_flow(scene)
     prof = f.profile(profile_points(f.h, n))

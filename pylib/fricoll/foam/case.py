@@ -12,28 +12,20 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from .. import __version__
-from ..scene import Scene, scene_to_toml
-from .numerics import discharge_tolerance, residual_tolerance, shear_rate_floor
-from .reference import Reference, graded_faces, reference
+from fricoll import __version__
+from fricoll.base.resources import foamcase_dir
+from fricoll.core.numerics import discharge_tolerance, residual_tolerance, shear_rate_floor
+from fricoll.core.reference import Reference, graded_faces, reference
+from fricoll.core.scene import Scene, scene_to_toml
 
 CODE_NAME = "fricollGranularStress"
 COLUMN_WIDTH = 1.0  # m, along-slope length and width of the 1-D column
 _PLACEHOLDER = re.compile(r"\{\{([a-z_0-9A-Z]+)\}\}")
 _CLOSURE_WORDS = {"frictional-collisional": "frictionalCollisional", "mu-i": "muI"}
-
-
-def foamcase_dir() -> Path:
-    """The ``foamcase/`` folder (templates and C++), beside ``pylib/`` in the checkout."""
-    env = os.environ.get("FRICOLL_FOAMCASE")
-    if env:
-        return Path(env)
-    return Path(__file__).resolve().parents[3] / "foamcase"
 
 
 @dataclass(frozen=True)

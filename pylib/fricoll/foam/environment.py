@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from ..errors import OpenFOAMNotFound
+from fricoll.base.errors import OpenFOAMNotFound
 
 DEFAULT_ENV_FILE = Path("/opt/fricoll/openfoam-env.json")
 SETUP_HINT = "run scripts/setup-openfoam.sh (as root) or scripts/setup.sh"

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FricollError
+from fricoll.base.errors import FricollError
 
 _NUMBER_DIR = re.compile(r"^[0-9.eE+-]+$")
 

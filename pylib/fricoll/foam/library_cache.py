@@ -19,10 +19,10 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from ..errors import SolverError
-from .case import CODE_NAME, CodedSource
-from .environment import FoamEnvironment
-from .runner import run_app
+from fricoll.base.errors import SolverError
+from fricoll.foam.case import CODE_NAME, CodedSource
+from fricoll.foam.environment import FoamEnvironment
+from fricoll.foam.runner import run_app
 
 
 def cache_key(env: FoamEnvironment, code: CodedSource) -> str:

@@ -3,7 +3,7 @@
 The application runs with the case as working directory and the environment of
 :class:`~fricoll.foam.environment.FoamEnvironment`. Each output line goes to the log and to
 an optional monitor, which may stop the run by returning a cause (divergence). A failure raises
-:class:`~fricoll.errors.SolverError` with the command, exit status and the log's tail; the case
+:class:`~fricoll.base.errors.SolverError` with the command, exit status and the log's tail; the case
 is left as it is. Ctrl-C stops the application, waits for it, and re-raises.
 """
 
@@ -20,8 +20,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import SolverError
-from .environment import FoamEnvironment
+from fricoll.base.errors import SolverError
+from fricoll.foam.environment import FoamEnvironment
 
 TAIL_LINES = 30
 _TIME_LINE = re.compile(r"^Time = (\S+)$")

@@ -12,9 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import FricollError
-from .environment import FoamEnvironment
-from .runner import run_app
+from fricoll.base.errors import FricollError
+from fricoll.foam.environment import FoamEnvironment
+from fricoll.foam.runner import run_app
 
 
 def write_vtk(env: FoamEnvironment, case: Path) -> Path:

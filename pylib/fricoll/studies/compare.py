@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .scene import Scene
+from fricoll.core.scene import Scene
 
 CLOSURES = ("frictional-collisional", "mu-i")
 
@@ -37,8 +37,8 @@ def compare(
     progress: bool = False,
 ) -> dict[str, Any]:
     """Run both closures at the given depth multiples; write the figure, CSV and JSON."""
-    from .foam.pipeline import run_scene
-    from .foam.reference import reference
+    from fricoll.core.reference import reference
+    from fricoll.foam.column import run_scene
 
     out.mkdir(parents=True, exist_ok=True)
     # validate every variant before any OpenFOAM process starts
@@ -145,7 +145,7 @@ def _plot(
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from .cli import _scene, dumps
+    from fricoll.cli.main import _scene, dumps
 
     scene = _scene(args.scene)
     factors = tuple(float(x) for x in args.depths.split(","))

@@ -8,8 +8,8 @@ from pathlib import Path
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .cli import _scene, dumps
-    from .foam.pipeline import run_scene
+    from fricoll.cli.main import _scene, dumps
+    from fricoll.foam.column import run_scene
 
     scene = _scene(args.scene)  # validated before any OpenFOAM process starts
     overrides: dict[str, dict[str, object]] = {}
@@ -47,8 +47,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_doctor(args: argparse.Namespace) -> int:
-    from .cli import dumps
-    from .foam.environment import find_openfoam
+    from fricoll.cli.main import dumps
+    from fricoll.foam.environment import find_openfoam
 
     env = find_openfoam()
     print(
@@ -86,7 +86,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     d = sub.add_parser("doctor", help="show the OpenFOAM installation fricoll will use")
     d.set_defaults(func=cmd_doctor)
 
-    from . import bench, compare, stress
+    from fricoll.studies import bench, compare, stress
 
     bench.register(sub)
     stress.register(sub)

@@ -66,3 +66,15 @@ class SolverError(FricollError):
 
 def _indent(text: str) -> str:
     return "\n".join("    " + line for line in text.rstrip().splitlines())
+
+
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by a signal (SIGTERM, SIGHUP); handled like Ctrl-C (SIGINT).
+
+    The CLI installs handlers that raise it, so every cleanup that runs for Ctrl-C runs for
+    these too; its exit status is 128 + ``signum``.
+    """
+
+    def __init__(self, signum: int):
+        self.signum = signum
+        super().__init__(f"stopped by signal {signum}")

@@ -13,10 +13,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from . import __version__
-from .errors import FricollError, SceneError
-from .jsonout import json_safe
-from .scene import Scene, default_scene, load_scene
+from fricoll import __version__
+from fricoll.base.errors import FricollError, SceneError
+from fricoll.base.jsonout import json_safe
+from fricoll.core.scene import Scene, default_scene, load_scene
 
 
 def _scene(arg: str | None) -> Scene:
@@ -32,7 +32,7 @@ def dumps(obj: Any) -> str:
 
 
 def cmd_theory(args: argparse.Namespace) -> int:
-    from .summary import theory_summary, write_profile_csv
+    from fricoll.core.summary import theory_summary, write_profile_csv
 
     scene = _scene(args.scene)
     summary = theory_summary(scene)
@@ -49,7 +49,7 @@ def cmd_theory(args: argparse.Namespace) -> int:
 def _write_composite(scene: Scene, path: Path, points: int) -> Path:
     import csv
 
-    from .boundary_layer import LayerParameters, composite_profile, for_depth
+    from fricoll.core.boundary_layer import LayerParameters, composite_profile, for_depth
 
     p = LayerParameters.from_scene(scene)
     prof = composite_profile(p, for_depth(p, scene.channel.depth), n=points)
@@ -83,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--points", type=int, default=101, help="points in the profile (default 101)")
     t.set_defaults(func=cmd_theory)
 
-    from .commands import add_commands
+    from fricoll.cli.commands import add_commands
 
     add_commands(sub)
     return ap

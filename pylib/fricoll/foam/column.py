@@ -20,16 +20,16 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import FricollError, SolverError
-from ..local_law import LocalLaw
-from ..scene import Scene
-from .case import coded_source, write_case
-from .environment import FoamEnvironment, find_openfoam
-from .fields import face_heights, latest_time, read_vector_field
-from .library_cache import ensure_library
-from .numerics import discharge_tolerance, residual_tolerance, yield_excess
-from .reference import reference
-from .runner import run_app
+from fricoll.base.errors import FricollError, SolverError
+from fricoll.core.local_law import LocalLaw
+from fricoll.core.numerics import discharge_tolerance, residual_tolerance, yield_excess
+from fricoll.core.reference import reference
+from fricoll.core.scene import Scene
+from fricoll.foam.case import coded_source, write_case
+from fricoll.foam.environment import FoamEnvironment, find_openfoam
+from fricoll.foam.fields import face_heights, latest_time, read_vector_field
+from fricoll.foam.library_cache import ensure_library
+from fricoll.foam.runner import run_app
 
 INTERIOR_FRACTION = 0.9  # cells with y/h <= 0.9 count as interior (the surface is singular)
 _RESIDUAL = re.compile(r"Solving for (U[xyz]), Initial residual = (\S+),")
@@ -150,7 +150,7 @@ def run_scene(
         result = evaluate(scene, work)
         timings["read_results_s"] = time.perf_counter() - t
         if vtk:
-            from .vtk_output import check_vtk, write_vtk
+            from fricoll.foam.vtk import check_vtk, write_vtk
 
             t = time.perf_counter()
             vtk_info = check_vtk(write_vtk(env, work), result["_profile"]["u_foam_m_s"])
@@ -184,11 +184,11 @@ def run_scene(
         "solver_wall_time_s": timings["simpleFoam_s"],
     }
     if plot:
-        from .plots import plot_profile
+        from fricoll.post.plots import plot_profile
 
         plot_profile(profile, scene, out / "profile.png")
     if vtk:
-        from .vtk_output import render_column
+        from fricoll.foam.vtk import render_column
 
         summary.update(vtk_info)
         summary["column_png"] = str(render_column(final_case, out / "column.png"))

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..scene import Scene
+from fricoll.core.scene import Scene
 
 
 def _pyplot():
@@ -27,7 +27,7 @@ def plot_profile(profile: dict[str, np.ndarray], scene: Scene, path: Path) -> Pa
     y = profile["y_m"]
     h = scene.channel.depth
     yy = np.linspace(0, h, 400, endpoint=False)
-    from .reference import reference
+    from fricoll.core.reference import reference
 
     ax.plot(reference(scene).velocity(yy), yy, "-", color="0.6", lw=1, label="theory u(y)")
     ax.plot(profile["u_theory_m_s"], y, "k.", ms=4, label="theory, cell means")

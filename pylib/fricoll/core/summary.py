@@ -7,12 +7,12 @@ import math
 from pathlib import Path
 from typing import Any
 
-from . import theory as th
-from .boundary_layer import LayerParameters, for_depth
-from .errors import BoundaryLayerError
-from .flow import channel_flow, profile_points
-from .mu_i import bagnold_flow
-from .scene import Scene, mid_depth_coulomb_number
+from fricoll.base.errors import BoundaryLayerError
+from fricoll.core import theory as th
+from fricoll.core.boundary_layer import LayerParameters, for_depth
+from fricoll.core.flow import channel_flow, profile_points
+from fricoll.core.mu_i import bagnold_flow
+from fricoll.core.scene import Scene, mid_depth_coulomb_number
 
 PROFILE_COLUMNS = (
     "y_m",

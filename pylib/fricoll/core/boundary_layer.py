@@ -24,10 +24,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import optimize
 
-from .errors import BoundaryLayerError
-from .flow import channel_flow
-from .scene import Scene
-from .theory import FloatArray
+from fricoll.base.errors import BoundaryLayerError
+from fricoll.core.flow import channel_flow
+from fricoll.core.scene import Scene
+from fricoll.core.theory import FloatArray
 
 SQRT_PI = math.sqrt(math.pi)
 

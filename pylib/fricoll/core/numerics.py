@@ -28,8 +28,8 @@ from __future__ import annotations
 
 import math
 
-from ..scene import Scene, k_of, steady_window
-from .reference import Reference, reference
+from fricoll.core.reference import Reference, reference
+from fricoll.core.scene import Scene, k_of, steady_window
 
 EPS = 2.220446049250313e-16  #: double precision machine epsilon
 FLOOR_EXCESS = 1e-3  #: E below which the shear-rate floor shrinks as sqrt(E)

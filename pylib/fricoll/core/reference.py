@@ -8,10 +8,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..flow import channel_flow
-from ..mu_i import bagnold_flow
-from ..scene import Scene
-from ..theory import FloatArray
+from fricoll.core.flow import channel_flow
+from fricoll.core.mu_i import bagnold_flow
+from fricoll.core.scene import Scene
+from fricoll.core.theory import FloatArray
 
 
 @dataclass(frozen=True)

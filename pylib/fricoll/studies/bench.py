@@ -3,13 +3,13 @@
 Every OpenFOAM run is the real command, ``fricoll run SCENE.toml --out DIR --quiet``, started
 as a subprocess and timed from outside (interpreter start and exit included); its
 ``summary.json`` gives the in-process breakdown (``timings_s``). Beside each grid the same
-discrete equations are solved in-process (:mod:`fricoll.direct_solver`: Newton from rest and
+discrete equations are solved in-process (:mod:`fricoll.solvers.direct`: Newton from rest and
 from the theory, and the iteration-free flux inversion), and the analytic profile is evaluated,
 so that OpenFOAM's cost can be stated as a ratio to that limit.
 
 Errors are given twice: against the theory of eqs (30)-(31), as ``fricoll run`` reports them,
 and against the viscous reference (the same local law with the fluid viscosity kept,
-:func:`fricoll.direct_solver.viscous_reference`), whose difference to a discrete solution is the
+:func:`fricoll.solvers.direct.viscous_reference`), whose difference to a discrete solution is the
 pure discretisation error. Outputs in ``--out``: ``bench.csv`` (one row per run), ``bench.json``
 (machine, observed orders, timing breakdown, overhead ratios, targets, recommendation),
 ``pareto.png``, ``convergence.png`` and ``runs/`` (per run: scene.toml, summary.json,
@@ -37,12 +37,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import FricollError
-from .jsonout import json_safe, machine_info
+from fricoll.base.errors import FricollError
+from fricoll.base.jsonout import json_safe, machine_info
+from fricoll.base.resources import data_dir
 
 DEFAULT_OUT = "fricoll-out/bench"
 DEFAULT_KEY = "default"
-SCENE_DIR = Path(__file__).resolve().parents[2] / "scenes"
+SCENE_DIR = data_dir("scenes")
 FULL_SCENES = ("default", "dry-sand-chute", "debris-flow", "sedfoam-avalanche-mu-i")
 QUICK_SCENES = ("default", "dry-sand-chute", "sedfoam-avalanche-mu-i")
 FULL_CELLS = (10, 20, 40, 80, 160, 320, 640, 1280)
@@ -122,7 +123,7 @@ class Bench:
 
 def load_bench_scene(key: str):
     """Scene for a key: "default" (the embedded scene), a stem of scenes/, or a TOML path."""
-    from .scene import default_scene, load_scene
+    from fricoll.core.scene import default_scene, load_scene
 
     if key == DEFAULT_KEY:
         return default_scene()
@@ -140,7 +141,7 @@ def plan(quick: bool, scenes: list[str]) -> list[Variant]:
             out.append(Variant(DEFAULT_KEY, n, 1.0, "refinement"))
         for n in (10, 40, 160):
             out.append(Variant(DEFAULT_KEY, n, 0.2, "refinement"))
-        from .scene import Mesh
+        from fricoll.core.scene import Mesh
 
         mesh = Mesh()  # the default mesh, for the overhead and target rows
         if (mesh.cells, mesh.grading) not in {(v.cells, v.grading) for v in out}:
@@ -192,7 +193,7 @@ def _fricoll_command() -> list[str]:
 
 def _foamcase_variant(root: Path, name: str) -> Path:
     """A copy of foamcase/ whose fvSolution solves U with ``name`` (same C++, same library)."""
-    from .foam.case import foamcase_dir
+    from fricoll.base.resources import foamcase_dir
 
     dest = root / f"foamcase-{name}"
     if dest.exists():
@@ -218,7 +219,7 @@ def run_cli(
 ) -> tuple[float, int, str, dict[str, Any] | None]:
     """``fricoll run scene.toml --out out --quiet`` as a subprocess: (wall, status, stderr,
     summary or None)."""
-    from .scene import scene_to_toml
+    from fricoll.core.scene import scene_to_toml
 
     out.mkdir(parents=True, exist_ok=True)
     toml = out / "scene.toml"
@@ -253,9 +254,9 @@ def solution_errors(scene, u, faces) -> dict[str, float]:
     """Errors of cell values ``u`` on ``faces``, against (30)-(31) and the viscous reference."""
     import numpy as np
 
-    from .direct_solver import bed_shear_stress, profile_errors, viscous_reference
-    from .foam.reference import reference
-    from .local_law import LocalLaw
+    from fricoll.core.local_law import LocalLaw
+    from fricoll.core.reference import reference
+    from fricoll.solvers.direct import bed_shear_stress, profile_errors, viscous_reference
 
     h = scene.channel.depth
     ref = reference(scene)
@@ -277,7 +278,7 @@ def solution_errors(scene, u, faces) -> dict[str, float]:
 
 
 def _read_case(case: Path):
-    from .foam.fields import face_heights, latest_time, read_vector_field
+    from fricoll.foam.fields import face_heights, latest_time, read_vector_field
 
     return read_vector_field(latest_time(case) / "U")[:, 0], face_heights(case)
 
@@ -304,7 +305,7 @@ def measure_openfoam(v: Variant, root: Path, keep_cases: bool) -> dict[str, Any]
     """Run one variant through the CLI (``v.repeats`` times) and evaluate it."""
     import numpy as np
 
-    from .direct_solver import replay_simple, solve_direct
+    from fricoll.solvers.direct import replay_simple, solve_direct
 
     scene = scene_of(v)
     out = root / "runs" / v.run_id
@@ -385,9 +386,9 @@ def _best_time(fn, repeats: int) -> tuple[Any, float]:
 def measure_in_process(v: Variant) -> list[dict[str, Any]]:
     """Direct solves (Newton from rest and from the theory, flux inversion) and the analytic
     profile on the grid of ``v``."""
-    from .direct_solver import solve_by_flux_inversion, solve_direct
-    from .foam.reference import graded_faces, reference
-    from .local_law import LocalLaw
+    from fricoll.core.local_law import LocalLaw
+    from fricoll.core.reference import graded_faces, reference
+    from fricoll.solvers.direct import solve_by_flux_inversion, solve_direct
 
     scene = scene_of(v)
     rows = []
@@ -441,15 +442,15 @@ def measure_breakdown(
 ) -> dict[str, Any]:
     """Where the time of ``fricoll run`` (default scene, default mesh) goes; with
     ``other_meshes``, the default mesh and those meshes timed in alternation."""
-    from .foam.environment import find_openfoam
-    from .scene import default_scene
+    from fricoll.core.scene import default_scene
+    from fricoll.foam.environment import find_openfoam
 
     env = find_openfoam()
     n = 2 if quick else 7
     py = _median([_timed([sys.executable, "-c", "pass"])[0] for _ in range(n)])
     imp = _median(
         [
-            _timed([sys.executable, "-c", "import fricoll.cli, fricoll.foam.pipeline"])[0]
+            _timed([sys.executable, "-c", "import fricoll.cli, fricoll.foam.column"])[0]
             for _ in range(n)
         ]
     )
@@ -555,8 +556,8 @@ def _simplefoam_phases(env, case: Path, repeats: int) -> dict[str, float]:
 
     ``stdbuf -oL`` makes OpenFOAM's stdout line-buffered so each line arrives when printed.
     """
-    from .foam.fields import time_dirs
-    from .foam.runner import run_app
+    from fricoll.foam.fields import time_dirs
+    from fricoll.foam.runner import run_app
 
     parent = env.work_root or case.parent
     work = Path(tempfile.mkdtemp(prefix="bench-phases-", dir=parent))
@@ -602,7 +603,7 @@ def _simplefoam_phases(env, case: Path, repeats: int) -> dict[str, float]:
 
 def measure_cold_compile(root: Path) -> dict[str, Any]:
     """``fricoll run`` of the default scene with an empty library cache (compiles once)."""
-    from .scene import default_scene
+    from fricoll.core.scene import default_scene
 
     cache = Path(tempfile.mkdtemp(prefix="fricoll-cold-cache-"))
     try:
@@ -629,8 +630,8 @@ RELAXATION_STUDY_CELLS = (10, 20, 40, 80)
 def relaxation_study(quick: bool) -> list[dict[str, Any]]:
     """SIMPLE iterations against under-relaxation and cells, from the in-process replay (which
     reproduces simpleFoam's counts), without the iteration limit."""
-    from .direct_solver import replay_simple
-    from .scene import default_scene
+    from fricoll.core.scene import default_scene
+    from fricoll.solvers.direct import replay_simple
 
     out = []
     cells = RELAXATION_STUDY_CELLS[:2] if quick else RELAXATION_STUDY_CELLS
@@ -1176,8 +1177,8 @@ def run_bench(
     log=None,
 ) -> Bench:
     """Run the benchmark into ``out``; return what was measured (also written to ``out``)."""
-    from .foam.environment import find_openfoam
-    from .scene import Mesh, default_scene
+    from fricoll.core.scene import Mesh, default_scene
+    from fricoll.foam.environment import find_openfoam
 
     def say(msg: str) -> None:
         if log is not None:

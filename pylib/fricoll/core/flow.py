@@ -1,4 +1,4 @@
-"""A scene's steady uniform flow: the theory of :mod:`fricoll.theory` bound to one scene."""
+"""A scene's steady uniform flow: the theory of :mod:`fricoll.core.theory` bound to one scene."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import theory as th
-from .scene import Scene
-from .theory import FloatArray
+from fricoll.core import theory as th
+from fricoll.core.scene import Scene
+from fricoll.core.theory import FloatArray
 
 
 @dataclass(frozen=True)

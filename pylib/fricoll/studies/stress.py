@@ -40,8 +40,8 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-from .jsonout import machine_info
-from .scene import Scene, default_scene, parse_scene
+from fricoll.base.jsonout import machine_info
+from fricoll.core.scene import Scene, default_scene, parse_scene
 
 # --- targets (issue "stress") ------------------------------------------------------------------
 INITIAL_SPREAD_TOL = 1e-6  #: same discharge from every initial field, relative
@@ -146,7 +146,7 @@ CONTROLS: tuple[tuple[str, dict[str, dict[str, Any]], str, float | None], ...] =
 
 def _window(material: str, A: float | None, C: float | None) -> tuple[float, float]:
     """(theta1, theta2) [deg] of ``material`` with A and C changed (None: unchanged)."""
-    from .scene import k_of, steady_window
+    from fricoll.core.scene import k_of, steady_window
 
     sc = base_scene(material)
     model = replace(sc.model, A=sc.model.A if A is None else A, C=sc.model.C if C is None else C)
@@ -387,10 +387,10 @@ def _last_iteration(case: Path) -> int | None:
 
 def run_one(spec: Spec, rid: str, root: Path, timeout_s: float, keep: bool) -> dict[str, Any]:
     """Run one spec; every outcome (converged, SolverError, invalid scene) becomes a row."""
-    from .errors import SceneError, SolverError
-    from .flow import channel_flow
-    from .foam.numerics import yield_excess
-    from .foam.pipeline import run_scene
+    from fricoll.base.errors import SceneError, SolverError
+    from fricoll.core.flow import channel_flow
+    from fricoll.core.numerics import yield_excess
+    from fricoll.foam.column import run_scene
 
     row: dict[str, Any] = {c: "" for c in COLUMNS}
     row.update({k.name: getattr(spec, k.name) for k in fields(spec)})
@@ -775,7 +775,7 @@ def sweep(
     log=sys.stderr,
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """Run the sweep; write ``stress.csv`` and ``stress.md`` into ``out``; return rows, checks."""
-    from .foam.environment import find_openfoam
+    from fricoll.foam.environment import find_openfoam
 
     env = find_openfoam()
     specs = plan(quick)

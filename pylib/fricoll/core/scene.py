@@ -1,7 +1,7 @@
 """Scenes: one TOML file in SI units describing one steady channel flow, validated once.
 
 A scene is loaded into frozen dataclasses. Every problem found is reported together in one
-:class:`~fricoll.errors.SceneError`, each line naming the file, the key, the value, the allowed
+:class:`~fricoll.base.errors.SceneError`, each line naming the file, the key, the value, the allowed
 range and the physical reason. Soft limits of the theory (thin flows, loose packings, Coulomb
 numbers far from 1) become warnings stored on the scene.
 
@@ -16,12 +16,11 @@ import math
 import re
 import tomllib
 from dataclasses import asdict, dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from . import theory as th
-from .errors import SceneError
+from fricoll.base.errors import SceneError
+from fricoll.core import theory as th
 
 GRAVITY = 9.81  # m/s^2
 RANDOM_CLOSE_PACKING = 0.635  # phi_m for monodisperse spheres (paper, section I)
@@ -121,13 +120,13 @@ class Solver:
     unidirectional: bool = True  #: project U on the downslope direction (the 1-D column)
     relaxation: float = 1.0  #: momentum equation relaxation factor
     #: Coulomb shear-rate floor / the theory's bed shear rate [-] (reduced within E < 1e-3 of
-    #: theta1, see fricoll.foam.numerics)
+    #: theta1, see fricoll.core.numerics)
     regularization: float = 1.0e-4
     viscosity_cap: float = 100.0  #: cap on granular viscosity / the theory's bed viscosity [-]
     initial: str = "rest"  #: initial velocity: rest, theory, twice-theory
     max_iterations: int = 2000
     #: largest Ux initial residual accepted at convergence (raised to the round-off level
-    #: near theta1, see fricoll.foam.numerics)
+    #: near theta1, see fricoll.core.numerics)
     tolerance: float = 1.0e-9
     #: relative change of q per iteration at convergence (raised likewise)
     discharge_tolerance: float = 1.0e-11
@@ -584,7 +583,9 @@ def load_scene(path: str | Path) -> Scene:
 
 def default_scene_text() -> str:
     """The TOML of the embedded default scene."""
-    return resources.files("fricoll").joinpath("scenes/default.toml").read_text(encoding="utf-8")
+    from fricoll.base.resources import DEFAULT_SCENE, example_scenes
+
+    return example_scenes()[DEFAULT_SCENE].read_text(encoding="utf-8")
 
 
 def default_scene() -> Scene:

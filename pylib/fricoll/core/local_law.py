@@ -22,10 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .foam.numerics import shear_rate_floor
-from .foam.reference import reference
-from .scene import Scene
-from .theory import FloatArray
+from fricoll.core.numerics import shear_rate_floor
+from fricoll.core.reference import reference
+from fricoll.core.scene import Scene
+from fricoll.core.theory import FloatArray
 
 
 @dataclass(frozen=True)

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .scene import Scene
-from .theory import FloatArray
+from fricoll.core.scene import Scene
+from fricoll.core.theory import FloatArray
 
 
 def friction(I: ArrayLike, mu_s: float, mu_2: float, I_0: float) -> FloatArray:

@@ -2,14 +2,14 @@
 
 :func:`solve_direct` solves, with Newton's method, the same finite-volume equations that
 ``simpleFoam`` with the coded granular stress (``foamcase/granularStress/``) iterates to, on the
-same 1-D grid (faces of :func:`fricoll.foam.reference.graded_faces`, cell centres midway):
+same 1-D grid (faces of :func:`fricoll.core.reference.graded_faces`, cell centres midway):
 
 * unknowns: the cell velocities u_i (downslope component);
 * face shear rate gd_f = (u_{i+1} - u_i)/(yc_{i+1} - yc_i) on interior faces, u_1/(yc_1 - 0) on
   the no-slip bed, and a zero flux on the free surface (zeroGradient);
 * face flux (kinematic stress) F_f = (nu_granular(|gd_f|, sigma'(y_f)) + nu_fluid) gd_f, with
-  the secant viscosity of :class:`~fricoll.local_law.LocalLaw` (regularised and capped exactly as
-  in the C++);
+  the secant viscosity of :class:`~fricoll.core.local_law.LocalLaw` (regularised and capped
+  exactly as in the C++);
 * balance of each cell: F_top - F_bottom + g sin(theta) dy_i = 0.
 
 The Jacobian is tridiagonal, built from the law's tangent viscosity (``LocalLaw.viscosities``,
@@ -40,10 +40,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .foam.reference import graded_faces
-from .local_law import LocalLaw
-from .scene import Scene
-from .theory import FloatArray
+from fricoll.core.local_law import LocalLaw
+from fricoll.core.reference import graded_faces
+from fricoll.core.scene import Scene
+from fricoll.core.theory import FloatArray
 
 NEWTON_TOLERANCE = 1e-14  #: stop when max|du| <= this times max|u|
 NEWTON_MAX_ITERATIONS = 200
@@ -137,7 +137,7 @@ def solve_direct(
     if initial == "rest":
         u = np.zeros(n)
     elif initial in ("theory", "twice-theory"):
-        from .foam.reference import reference
+        from fricoll.core.reference import reference
 
         u = reference(scene).cell_means(faces) * (2.0 if initial == "twice-theory" else 1.0)
     else:
@@ -201,7 +201,7 @@ def replay_simple(
     """
     from scipy.linalg import solve_banded
 
-    from .foam.numerics import discharge_tolerance
+    from fricoll.core.numerics import discharge_tolerance
 
     n, faces, yc = _grid(scene, cells, grading)
     s = scene.solver
@@ -214,7 +214,7 @@ def replay_simple(
     if s.initial == "rest":
         u = np.zeros(n)
     else:
-        from .foam.reference import reference
+        from fricoll.core.reference import reference
 
         u = reference(scene).cell_means(faces) * (2.0 if s.initial == "twice-theory" else 1.0)
     ab = np.zeros((3, n))

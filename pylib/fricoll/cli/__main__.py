@@ -1,0 +1,5 @@
+import sys
+
+from fricoll.cli.main import main
+
+sys.exit(main())
