@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 
 from fricoll.base.errors import SolverError
-from fricoll.core.scene import default_scene
 from fricoll.core import numerics
+from fricoll.core.scene import default_scene
 from fricoll.foam.column import run_scene
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.studies.stress import (
