@@ -15,11 +15,12 @@ from pathlib import Path
 
 import pytest
 
+from fricoll.api import run_scene
 from fricoll.base.errors import SolverError
 from fricoll.core import numerics
 from fricoll.core.scene import default_scene
-from fricoll.foam.column import run_scene
 from fricoll.foam.environment import FoamEnvironment
+from fricoll.solvers.direct import viscous_reference
 from fricoll.studies.stress import (
     INITIAL_SPREAD_TOL,
     REGULARIZATION_TOL,
@@ -28,7 +29,6 @@ from fricoll.studies.stress import (
     checks,
     derive,
     plan,
-    viscous_discharge,
 )
 
 # The hardest points of the sweep: (id, spec keywords)
@@ -112,7 +112,7 @@ def test_thin_viscous_flow_differs_from_31_by_the_fluid_viscosity(
     scene = build_scene(spec)
     s = run_scene(scene, tmp_path / "thin", progress=False, plot=False, env=foam)
     assert s["discharge_rel_error"] < -0.01
-    q_visc = viscous_discharge(scene)
+    q_visc = viscous_reference(scene).discharge
     assert abs(s["discharge_foam_m2_s"] / q_visc - 1) < 1e-3
 
 

@@ -10,15 +10,15 @@ for mu(I) (Bagnold). Outputs: ``compare.png``, ``compare.csv`` (one row per run)
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 from pathlib import Path
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from fricoll.core.scene import Scene
+
+if TYPE_CHECKING:
+    import numpy as np
 
 CLOSURES = ("frictional-collisional", "mu-i")
 
@@ -37,8 +37,10 @@ def compare(
     progress: bool = False,
 ) -> dict[str, Any]:
     """Run both closures at the given depth multiples; write the figure, CSV and JSON."""
+    import pandas as pd
+
+    from fricoll.api import run_scene
     from fricoll.core.reference import reference
-    from fricoll.foam.column import run_scene
 
     out.mkdir(parents=True, exist_ok=True)
     # validate every variant before any OpenFOAM process starts
@@ -65,12 +67,9 @@ def compare(
             }
         )
         if factor == 1.0:
-            data = np.genfromtxt(run_dir / "profile.csv", delimiter=",", names=True)
-            profiles[closure] = {"y_m": data["y_m"], "u_foam_m_s": data["u_foam_m_s"]}
-    with (out / "compare.csv").open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+            data = pd.read_csv(run_dir / "profile.csv")
+            profiles[closure] = {c: data[c].to_numpy() for c in ("y_m", "u_foam_m_s")}
+    pd.DataFrame(rows).to_csv(out / "compare.csv", index=False)
     result = {
         "scene": scene.name,
         "runs": rows,
@@ -94,12 +93,12 @@ def _plot(
     path: Path,
     reference,
 ) -> None:
-    import matplotlib
+    import numpy as np
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from fricoll.post.mpl import new_figure, save
 
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 4.6))
+    fig = new_figure(10, 4.6)
+    ax, ax2 = fig.subplots(1, 2)
     h = scene.channel.depth
     yy = np.linspace(0, h, 400, endpoint=False)
     for color, closure in zip(("C0", "C3"), CLOSURES, strict=True):
@@ -139,9 +138,7 @@ def _plot(
     ax2.set_title("discharge laws")
     ax2.legend(fontsize=7)
     ax2.grid(alpha=0.3, which="both")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def cmd_compare(args: argparse.Namespace) -> int:

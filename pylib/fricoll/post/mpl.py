@@ -1,0 +1,85 @@
+"""The one matplotlib entry point of fricoll: figures drawn off-screen with the Agg canvas.
+
+matplotlib is imported when a figure is made, never at import time of fricoll (the CLI must
+start fast), and pyplot is not used: a :class:`matplotlib.figure.Figure` on a
+``FigureCanvasAgg`` keeps no global state and needs no display.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+DPI = 110  #: resolution of the saved PNG files [dots per inch]
+
+
+def new_figure(width_in: float, height_in: float, layout: str | None = "constrained") -> Figure:
+    """An empty figure of ``width_in`` x ``height_in`` inches on an Agg canvas."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width_in, height_in), layout=layout)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save(fig: Figure, path: Path, dpi: int = DPI) -> Path:
+    """Write ``fig`` to ``path`` (format from the suffix) and return the path."""
+    path = Path(path)
+    fig.savefig(path, dpi=dpi)
+    return path
+
+
+_OFFSETS = ((4, 4), (4, -11), (-4, 4), (-4, -11), (4, 14), (4, -21), (-4, 14), (-4, -21))
+
+
+def place_labels(
+    ax: Axes,
+    points: Sequence[tuple[float, float]],
+    labels: Sequence[str],
+    **text_kw: Any,
+) -> int:
+    """Annotate ``points`` (data coordinates) with ``labels`` without two labels overlapping.
+
+    Each label tries a few offsets around its point (in points) and takes the first whose box
+    overlaps no label placed before it and stays inside the axes; a label that fits nowhere is
+    left out. Returns how many were left out.
+    """
+    fig = ax.get_figure()
+    if fig is None:
+        raise ValueError("place_labels: the axes belong to no figure")
+    fig.draw_without_rendering()  # the final layout, so that the boxes are where they land
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+    axes_box = ax.get_window_extent(renderer)
+    placed: list[Any] = []
+    skipped = 0
+    for (x, y), label in zip(points, labels, strict=True):
+        for dx, dy in _OFFSETS:
+            t = ax.annotate(
+                label,
+                (x, y),
+                xytext=(dx, dy),
+                textcoords="offset points",
+                ha="left" if dx > 0 else "right",
+                **text_kw,
+            )
+            t.set_in_layout(False)
+            box = t.get_window_extent(renderer)
+            inside = (
+                box.x0 >= axes_box.x0
+                and box.x1 <= axes_box.x1
+                and box.y0 >= axes_box.y0
+                and box.y1 <= axes_box.y1
+            )
+            if inside and not any(box.overlaps(b) for b in placed):
+                placed.append(box)
+                break
+            t.remove()
+        else:
+            skipped += 1
+    return skipped
