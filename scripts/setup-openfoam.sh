@@ -3,7 +3,8 @@
 #   1. Debian packages (solver binaries, compiler, off-screen GL for pyvista)
 #   2. headers + wmake from Debian's source package, unpacked to $FRICOLL_PREFIX/OpenFOAM-v1912
 #   3. the unprivileged account that runs coded objects (OpenFOAM refuses them as root),
-#      with $HOME/runs and $HOME/cache (mode 0755)
+#      home /var/lib/$FRICOLL_USER/home (0700); root-owned /var/lib/$FRICOLL_USER/runs (0711)
+#      and /var/lib/$FRICOLL_USER/cache (0755); an old layout (home = /var/lib/fricoll) is migrated
 #   4. $FRICOLL_PREFIX/openfoam-env.json: the environment the solvers are run with
 #      (what the tree's etc/bashrc sets, plus FOAM_LIBBIN=/usr/lib), checked with simpleFoam -help
 #
@@ -209,21 +210,54 @@ report "headers + wmake ($TREE)" "$status2${sub:+ [$sub]}"
 # ---------------------------------------------------------------- 3. account (before the JSON)
 # The account is created before the environment is captured so that the user-dependent
 # variables (WM_PROJECT_USER_DIR, FOAM_USER_LIBBIN, ...) point at the account's home.
+# Layout (see pylib/fricoll/foam/environment.py for the threat model):
+#   $BASE        root:root 0755     $BASE/home   account 0700 (the account's $HOME)
+#   $BASE/runs   root:root 0711     $BASE/cache  root:root 0755
+# A machine set up by the old script (home = $BASE owned by the account, runs/ and cache/ owned
+# by it) is migrated: the cache's content, which the account could have replaced, is removed.
 status3="already present"
+BASE=/var/lib/$RUN_USER
 if [ "$IS_ROOT" -eq 1 ]; then
+    RUN_HOME=$BASE/home
     if ! getent passwd "$RUN_USER" >/dev/null; then
-        useradd --system --user-group --home-dir "/var/lib/$RUN_USER" --no-create-home \
+        useradd --system --user-group --home-dir "$RUN_HOME" --no-create-home \
                 --shell /usr/sbin/nologin "$RUN_USER" || die "useradd $RUN_USER failed"
         status3="done"
     fi
-    RUN_HOME=$(getent passwd "$RUN_USER" | cut -d: -f6)
-    for d in "$RUN_HOME" "$RUN_HOME/runs" "$RUN_HOME/cache"; do
-        if [ ! -d "$d" ] || [ "$(stat -c '%U %a' "$d")" != "$RUN_USER 755" ]; then
-            install -d -m 0755 -o "$RUN_USER" -g "$(id -gn "$RUN_USER")" "$d" \
-                || die "cannot create $d"
+    RUN_GROUP=$(id -gn "$RUN_USER")
+    [ "$(id -u "$RUN_USER")" -ne 0 ] || die "account $RUN_USER is root"
+    fix_dir() {  # fix_dir <path> <owner:group> <mode>
+        if [ -L "$1" ] || { [ -e "$1" ] && [ ! -d "$1" ]; }; then
+            die "$1 exists and is not a folder (a symlink?): remove it and re-run"
+        fi
+        if [ ! -d "$1" ]; then
+            mkdir "$1" || die "cannot create $1"
             status3="done"
         fi
-    done
+        if [ "$(stat -c '%U:%G %a' "$1")" != "$2 $3" ]; then
+            chown -h "$2" "$1" && chmod "$3" "$1" || die "cannot set $2 $3 on $1"
+            status3="done"
+        fi
+    }
+    fix_dir "$BASE" root:root 755
+    if [ -d "$BASE/cache" ] && [ "$(stat -c %U "$BASE/cache")" != root ]; then
+        # written by the account under the old layout: nothing in it can be trusted
+        find "$BASE/cache" -mindepth 1 -delete
+        status3="done (migrated)"
+    fi
+    fix_dir "$BASE/runs" root:root 711
+    fix_dir "$BASE/cache" root:root 755
+    fix_dir "$RUN_HOME" "$RUN_USER:$RUN_GROUP" 700
+    if [ "$(getent passwd "$RUN_USER" | cut -d: -f6)" != "$RUN_HOME" ]; then
+        # usermod refuses while the account runs a process (another run): wait for a gap
+        for _ in $(seq 120); do
+            usermod -d "$RUN_HOME" "$RUN_USER" 2>/dev/null && break
+            sleep 1
+        done
+        [ "$(getent passwd "$RUN_USER" | cut -d: -f6)" = "$RUN_HOME" ] \
+            || die "usermod -d $RUN_HOME $RUN_USER failed (processes of $RUN_USER still running?)"
+        status3="done (migrated)"
+    fi
 else
     # the environment was captured for the account if it exists, else for the caller
     getent passwd "$RUN_USER" >/dev/null || RUN_USER=$(id -un)

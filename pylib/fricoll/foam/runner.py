@@ -1,14 +1,17 @@
 """Run one OpenFOAM application on a case: one ``log.<app>``, a progress bar, clear failures.
 
 The application runs with the case as working directory and the environment of
-:class:`~fricoll.foam.environment.FoamEnvironment`. Each output line goes to the log and to
-an optional monitor, which may stop the run by returning a cause (divergence). A failure raises
-:class:`~fricoll.base.errors.SolverError` with the command, exit status and the log's tail; the case
-is left as it is. Ctrl-C stops the application, waits for it, and re-raises.
+:class:`~fricoll.foam.environment.FoamEnvironment`; as root through ``runuser`` with a minimal
+environment of its own (:meth:`~fricoll.foam.environment.FoamEnvironment.command`,
+:meth:`~fricoll.foam.environment.FoamEnvironment.popen_env`). Each output line goes to the log
+and to an optional monitor, which may stop the run by returning a cause (divergence). A failure
+raises :class:`~fricoll.base.errors.SolverError` with the command, exit status and the log's
+tail; the case is left as it is. Ctrl-C stops the application, waits for it, and re-raises.
 """
 
 from __future__ import annotations
 
+import os
 import re
 import signal
 import subprocess
@@ -20,6 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from fricoll.base import safefs
 from fricoll.base.errors import SolverError
 from fricoll.foam.environment import FoamEnvironment
 
@@ -62,18 +66,34 @@ def run_app(
     ``launcher`` goes before the application, e.g. ``("stdbuf", "-oL")`` for line-buffered
     output when the monitor timestamps lines.
     """
-    log = case / (log_name or f"log.{app}")
-    cmd = env.command([*launcher, app, "-case", str(case), *args])
+    name = log_name or f"log.{app}"
+    if "/" in name or name in ("", ".", ".."):
+        raise ValueError(f"log_name {name!r}: must be a plain file name (no '/')")
+    log = case / name
+    as_account = env.account is not None
+    # as root: runuser gets a minimal environment and cwd "/"; the child gets OpenFOAM's
+    # environment and changes into the case itself (env -C), already as the account
+    cmd = env.command([*launcher, app, "-case", str(case), *args], cwd=case if as_account else None)
+    popen_env = env.popen_env()
+    if not as_account:
+        popen_env["PWD"] = str(case)
     tail: deque[str] = deque(maxlen=TAIL_LINES)
     bar = _progress(app, progress_total)
     last_time: str | None = None
     cause: str | None = None
     t0 = time.perf_counter()
-    with log.open("w") as fh:
+    # The log is created afresh relative to the case folder's fd (a planted symlink or FIFO of
+    # that name is unlinked, never followed) and line-buffered: a killed run leaves it on disk.
+    case_fd = safefs.open_dir(case)
+    try:
+        log_fd = safefs.create_file(case_fd, name, 0o644)
+    finally:
+        os.close(case_fd)
+    with os.fdopen(log_fd, "w", buffering=1) as fh:
         proc = subprocess.Popen(
             cmd,
-            cwd=case,
-            env={**env.env, "PWD": str(case)},
+            cwd="/" if as_account else case,
+            env=popen_env,
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
@@ -141,8 +161,6 @@ def run_app(
 
 def _stop(proc: subprocess.Popen) -> None:
     """Terminate the application's process group (runuser and the solver) and wait."""
-    import os
-
     try:
         os.killpg(proc.pid, signal.SIGTERM)
     except ProcessLookupError:
