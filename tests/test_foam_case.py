@@ -32,7 +32,7 @@ def test_default_scene_matches_golden_case(tmp_path: Path) -> None:
 
 
 def _coded_entries(case: Path) -> str:
-    text = (case / "system" / "fvOptions").read_text()
+    text = (case / "system" / "granularStressCode").read_text()
     blocks = re.findall(r"(code\w+)\s*#\{(.*?)#\}", text, flags=re.S)
     assert {b[0] for b in blocks} == {"codeInclude", "codeAddSup", "codeCorrect", "codeConstrain"}
     return "\n".join(f"{k}:{v}" for k, v in blocks)
@@ -41,19 +41,59 @@ def _coded_entries(case: Path) -> str:
 def test_cpp_text_identical_across_scenes(tmp_path: Path) -> None:
     a = write_case(default_scene(), tmp_path / "a")
     b = write_case(load_scene(SCENES / "debris-flow.toml"), tmp_path / "b")
-    assert (a / "system" / "fvOptions").read_text() != (b / "system" / "fvOptions").read_text()
+    values = "system/sceneValues"
+    assert (a / values).read_text() != (b / values).read_text()
     assert _coded_entries(a) == _coded_entries(b)
+    for name in ("system/fvOptions", "system/granularStressCode", "system/controlDict"):
+        assert (a / name).read_text() == (b / name).read_text(), name
     code = coded_source()
     assert code.include.strip() in _coded_entries(a)
     assert "$" not in code.include + code.add_sup + code.correct  # OpenFOAM would expand it
+    assert '#include "granularStressCode"' in (a / "system" / "fvOptions").read_text()
+
+
+def _values(case: Path) -> dict:
+    from PyFoam.RunDictionary.ParsedParameterFile import ParsedParameterFile
+
+    return dict(ParsedParameterFile(str(case / "system" / "sceneValues")).content)
 
 
 def test_scene_numbers_reach_the_dictionary(tmp_path: Path) -> None:
     scene = load_scene(SCENES / "dry-sand-chute.toml")
-    text = (write_case(scene, tmp_path / "c") / "system" / "fvOptions").read_text()
-    assert re.search(r"particleDensity\s+2650\.0;", text)
-    assert re.search(r"slope\s+34\.0;", text)
-    assert f"frictionCoefficient     {scene.friction_coefficient!r};" in text
+    case = write_case(scene, tmp_path / "c")
+    text = (case / "system" / "sceneValues").read_text()
+    assert re.search(r"^particleDensity\s+2650\.0;$", text, flags=re.M)
+    assert re.search(r"^slope\s+34\.0;$", text, flags=re.M)
+    assert re.search(rf"^frictionCoefficient\s+{scene.friction_coefficient!r};$", text, re.M)
+
+
+def test_template_is_a_case_of_the_default_scene(tmp_path: Path) -> None:
+    """The template's own sceneValues are the default scene's: the template runs as it is."""
+    from fricoll.base.resources import foamcase_dir
+
+    case = write_case(default_scene(), tmp_path / "c")
+    template = foamcase_dir() / "template"
+    assert (template / "system" / "sceneValues").read_text() == (
+        case / "system" / "sceneValues"
+    ).read_text()
+    for p in sorted(template.rglob("*")):
+        if p.is_file() and p.name not in ("Allrun", "Allclean"):
+            text = p.read_text()
+            assert text.startswith("/*---"), p  # the tutorials' banner
+            assert "FoamFile" in text and "{{" not in text, p
+    assert (template / "Allrun").stat().st_mode & 0o111
+    assert (case / "Allrun").stat().st_mode & 0o111
+
+
+def test_every_macro_is_defined(tmp_path: Path) -> None:
+    case = write_case(default_scene(), tmp_path / "c")
+    defined = set(_values(case))
+    for p in sorted(case.rglob("*")):
+        if p.is_file() and p.parent.name in ("system", "constant", "0"):
+            text = re.sub(r"#\{.*?#\}", "", p.read_text(), flags=re.S)
+            text = re.sub(r"//[^\n]*", "", text)
+            used = set(re.findall(r"\$(\w+)", text)) - {"FOAM_CASE", "L", "H"}
+            assert used <= defined, (p, used - defined)
 
 
 def test_scene_saved_inside_case(tmp_path: Path) -> None:
@@ -71,7 +111,11 @@ def test_scene_name_cannot_inject(tmp_path: Path) -> None:
 def test_initial_field_from_theory(tmp_path: Path) -> None:
     scene = default_scene().replace(solver={"initial": "theory"}, mesh={"cells": 20})
     case = write_case(scene, tmp_path / "c")
-    u = read_vector_field(case / "0" / "U")
+    assert "$initialVelocity" in (case / "0" / "U").read_text()
+    values = (case / "system" / "sceneValues").read_text()
+    field = tmp_path / "U"  # the entry as a field file, for the reader
+    field.write_text(re.sub(r"^initialVelocity\s", "internalField ", values, flags=re.M))
+    u = read_vector_field(field)
     assert u.shape == (20, 3)
     assert np.all(u[:, 0] > 0) and np.all(np.diff(u[:, 0]) > 0)
     assert np.all(u[:, 1:] == 0)
@@ -102,12 +146,12 @@ def test_generated_dictionaries_parse_with_pyfoam(tmp_path: Path) -> None:
 
     scene = load_scene(SCENES / "debris-flow.toml")
     case = write_case(scene, tmp_path / "c")
+    values = _values(case)
+    assert values["particleDiameter"] == pytest.approx(scene.material.particle_diameter)
+    assert values["slope"] == pytest.approx(scene.channel.slope)
+    assert values["collisionalCoefficient"] == pytest.approx(1 / scene.model.A**2)
+    assert values["maxIterations"] == scene.solver.max_iterations
+    assert values["cells"] == scene.mesh.cells
     opts = ParsedParameterFile(str(case / "system" / "fvOptions"))["granularStress"]
     assert opts["type"] == "vectorCodedSource"
-    assert opts["particleDiameter"] == pytest.approx(scene.material.particle_diameter)
-    assert opts["slope"] == pytest.approx(scene.channel.slope)
-    assert opts["collisionalCoefficient"] == pytest.approx(1 / scene.model.A**2)
-    control = ParsedParameterFile(str(case / "system" / "controlDict"))
-    assert control["endTime"] == scene.solver.max_iterations
-    mesh = ParsedParameterFile(str(case / "system" / "blockMeshDict"))
-    assert mesh["H"] == pytest.approx(scene.channel.depth)
+    assert opts["particleDiameter"] == "$particleDiameter"

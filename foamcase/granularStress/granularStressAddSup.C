@@ -32,13 +32,13 @@ const surfaceScalarField gammaDot(Foam::sqrt(2.0)*mag(symm(gradUf)));
 
 surfaceScalarField nuS
 (
-    IOobject("nuGranular", mesh.time().timeName(), mesh),
+    IOobject("nuGranularFace", mesh.time().timeName(), mesh),
     mesh,
     dimensionedScalar(dimViscosity, Zero)
 );
 surfaceScalarField nuT
 (
-    IOobject("nuGranularTangent", mesh.time().timeName(), mesh),
+    IOobject("nuGranularTangentFace", mesh.time().timeName(), mesh),
     mesh,
     dimensionedScalar(dimViscosity, Zero)
 );
@@ -74,7 +74,25 @@ else
     eqn += fvc::div(mesh.Sf() & (nuS*dev2(T(gradUf))));
 }
 
-if (mesh.time().writeTime())
+// The granular viscosity as a cell field "nuGranular" [m^2/s] (the mean of the
+// secant face values of each cell), registered with AUTO_WRITE so that it is
+// written with U and p at every write time, the last one included.
+if (!mesh.foundObject<volScalarField>("nuGranular"))
 {
-    nuS.write();
+    volScalarField* nuCell = new volScalarField
+    (
+        IOobject
+        (
+            "nuGranular",
+            mesh.time().timeName(),
+            mesh,
+            IOobject::NO_READ,
+            IOobject::AUTO_WRITE
+        ),
+        mesh,
+        dimensionedScalar(dimViscosity, Zero)
+    );
+    nuCell->store();
 }
+volScalarField& nuCell = mesh.lookupObjectRef<volScalarField>("nuGranular");
+nuCell = fvc::average(nuS);

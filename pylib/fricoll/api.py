@@ -1,10 +1,197 @@
-"""The Python API for scripts and notebooks: load a scene, change it, run it.
+"""The Python API for scripts and notebooks: load a scene, change it, run it, look at it.
+
+>>> import fricoll
+>>> scene = fricoll.load_scene("scenes/dry-sand-chute.toml")          # or a dict, or a Path
+>>> steeper = scene.replace(channel={"slope": 36.0})                   # a new, validated scene
+>>> result = fricoll.run(steeper, out="runs/steeper")                  # OpenFOAM, as fricoll run
+>>> result.summary["discharge_rel_error"], result.profile.head()       # dict, pandas DataFrame
+>>> mesh = result.mesh()                                               # pyvista, with theory
 
 This wing sits above ``core``, ``solvers``, ``foam`` and ``post``; ``studies`` and ``cli`` use it.
+``run`` is what ``fricoll run`` does: the results folder is written through
+:class:`fricoll.base.results_dir.ResultsDir` (locked, swapped in whole when complete, a failed
+or stopped run kept under ``failed/``), the case is run by :func:`fricoll.foam.column.run_column`
+in a work folder of the solver account when fricoll runs as root.
 """
 
 from __future__ import annotations
 
-from fricoll.foam.column import run_scene
+import contextlib
+import io
+import json
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
-__all__ = ["run_scene"]
+from fricoll.base.errors import SolverError
+from fricoll.base.jsonout import json_safe
+from fricoll.base.results_dir import ResultsDir, results_owner
+from fricoll.core import scene as _scene
+from fricoll.core.scene import Scene
+
+__all__ = ["Result", "load_scene", "run", "run_scene"]
+
+
+def load_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
+    """A validated scene from a TOML file (``str`` or ``Path``), a mapping of TOML tables, or
+    a scene (returned as it is). Raises :class:`~fricoll.base.errors.SceneError`."""
+    if isinstance(source, Scene):
+        return source
+    if isinstance(source, Mapping):
+        return _scene.parse_scene(dict(source), source="<dict>")
+    return _scene.load_scene(Path(source))
+
+
+@dataclass(frozen=True)
+class Result:
+    """A finished run: ``summary`` (the dict of ``summary.json``), ``out``, ``case``."""
+
+    summary: dict[str, Any]
+    out: Path
+    case: Path
+    scene: Scene
+
+    @property
+    def profile(self) -> Any:
+        """``profile.csv`` as a pandas DataFrame (one row per cell, bed first)."""
+        import pandas as pd
+
+        return pd.read_csv(self.out / "profile.csv")
+
+    def mesh(self) -> Any:
+        """The final fields as a pyvista UnstructuredGrid (``pyvista.OpenFOAMReader`` on the
+        case), with the cell arrays ``U``, ``p``, ``nuGranular`` (m^2/s) of OpenFOAM (float32,
+        as the reader gives them) and, from ``profile.csv`` at full precision, ``u_foam``,
+        ``u_theory`` (the theory's cell means) and ``rel_error``."""
+        import os
+
+        import numpy as np
+
+        # off-screen VTK without an X server, and no Mesa shader cache in the home folder
+        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+        os.environ.setdefault("MESA_SHADER_CACHE_DISABLE", "true")
+        import pyvista as pv
+
+        reader = pv.OpenFOAMReader(str(self.case / "case.foam"))
+        reader.set_active_time_value(reader.time_values[-1])
+        grid: Any = reader.read()["internalMesh"]
+        prof = self.profile
+        yc = np.asarray(grid.cell_centers().points)[:, 1]
+        order = np.argsort(yc, kind="stable")  # cells by height, as in profile.csv
+        for name, col in (
+            ("u_foam", "u_foam_m_s"),
+            ("u_theory", "u_theory_m_s"),
+            ("rel_error", "rel_error"),
+        ):
+            values = np.empty(grid.n_cells)
+            values[order] = prof[col].to_numpy()
+            grid.cell_data[name] = values
+        return grid
+
+
+def run(
+    scene: Scene | str | Path | Mapping[str, Any] | None = None,
+    out: str | Path | None = None,
+    *,
+    progress: bool = False,
+    plot: bool = True,
+    vtk: bool = False,
+    timeout_s: float | None = None,
+    owner: str | None = None,
+    env: Any = None,
+    notify: Callable[[str], None] | None = None,
+) -> Result:
+    """Run ``scene`` (default: the embedded scene) with OpenFOAM; results in ``out``
+    (default ``fricoll-out/<scene name>``). Raises SolverError with the kept case on failure.
+
+    ``owner``: as root, the user (name or uid) the results are handed to (default: the
+    ``sudo`` caller, else root). ``timeout_s``: wall-clock limit of the solver [s].
+    """
+    from fricoll.foam.column import profile_csv, run_column
+    from fricoll.foam.environment import find_openfoam
+
+    t_start = time.perf_counter()
+    sc = _scene.default_scene() if scene is None else load_scene(scene)
+    out_path = Path(out) if out is not None else Path("fricoll-out") / sc.name
+    env = env or find_openfoam()
+    env.clean_stale_work()
+    with ResultsDir(out_path, results_owner(owner)) as results:
+        work = env.new_work_case(sc.name)
+        in_place = work is None
+        case = results.attempt / "case" if in_place else work
+        try:
+            column = run_column(
+                sc, case, env, progress=progress, timeout_s=timeout_s, vtk=vtk, notify=notify
+            )
+            if not in_place:
+                env.retrieve(case, results.attempt / "case", results.owner)
+            t = time.perf_counter()
+            summary = dict(column.summary)
+            final_case = out_path / "case"
+            summary["case"] = str(final_case)
+            if "vtk_file" in summary:
+                summary["vtk_file"] = str(final_case / Path(summary["vtk_file"]).relative_to(case))
+            results.write("profile.csv", profile_csv(column.profile))
+            if plot:
+                from fricoll.post.plots import plot_profile
+
+                summary["profile_png"] = str(out_path / "profile.png")
+                results.write("profile.png", _png(plot_profile, column.profile, sc))
+            if vtk:
+                from fricoll.post.column_figure import plot_column
+
+                summary["column_png"] = str(out_path / "column.png")
+                results.write("column.png", _png(plot_column, column.profile, sc))
+            summary["timings_s"]["outputs_s"] = time.perf_counter() - t
+            summary["wall_time_s"] = time.perf_counter() - t_start
+            results.write("summary.json", json.dumps(json_safe(summary), indent=2) + "\n")
+            results.publish()
+        except BaseException as exc:
+            failed = _keep_failure(results, env, case, in_place, exc)
+            if isinstance(exc, SolverError):
+                raise exc.moved(failed / "case") from None
+            raise
+        finally:
+            if not in_place:
+                env.discard(case)
+    return Result(summary, out_path, out_path / "case", sc)
+
+
+def _keep_failure(results: ResultsDir, env: Any, case: Path, in_place: bool, exc: BaseException):
+    """Keep the failed attempt (its case and log) under ``out/failed/``; return its path."""
+    if not in_place and case.exists():
+        with contextlib.suppress(OSError):  # e.g. a full disk: error.txt still says why
+            env.retrieve(case, results.attempt / "case", results.owner)
+    reason = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+    return results.keep_failed(reason)
+
+
+def _png(draw: Callable[..., Any], profile: Any, scene: Scene) -> bytes:
+    buf = io.BytesIO()
+    draw(profile, scene, buf)
+    return buf.getvalue()
+
+
+def run_scene(
+    scene: Scene,
+    out: str | Path,
+    progress: bool = True,
+    plot: bool = True,
+    env: Any = None,
+    timeout_s: float | None = None,
+    vtk: bool = False,
+    owner: str | None = None,
+) -> dict[str, Any]:
+    """:func:`run`, returning the summary dict (what ``fricoll run`` writes to summary.json)."""
+    return run(
+        scene,
+        out,
+        progress=progress,
+        plot=plot,
+        env=env,
+        timeout_s=timeout_s,
+        vtk=vtk,
+        owner=owner,
+    ).summary

@@ -8,8 +8,8 @@ from pathlib import Path
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from fricoll.api import run
     from fricoll.cli.main import _scene, dumps
-    from fricoll.foam.column import run_scene
 
     scene = _scene(args.scene)  # validated before any OpenFOAM process starts
     overrides: dict[str, dict[str, object]] = {}
@@ -21,8 +21,20 @@ def cmd_run(args: argparse.Namespace) -> int:
         scene = scene.replace(**overrides)
     for w in scene.warnings:
         print(f"warning: {w}", file=sys.stderr)
+    if args.timeout is not None and not args.timeout > 0:
+        raise ValueError(f"--timeout {args.timeout:g}: a wall-clock limit in seconds, > 0")
     out = Path(args.out or f"fricoll-out/{scene.name}")
-    summary = run_scene(scene, out, progress=not args.quiet, plot=not args.no_plot, vtk=args.vtk)
+    result = run(
+        scene,
+        out,
+        progress=not args.quiet,
+        plot=not args.no_plot,
+        vtk=args.vtk,
+        timeout_s=args.timeout,
+        owner=args.owner,
+        notify=lambda msg: print(f"fricoll: {msg}", file=sys.stderr),
+    )
+    summary = result.summary
     if args.json:
         print(dumps(summary))
     else:
@@ -39,31 +51,15 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"  interior profile max error {100 * summary['profile_max_rel_error_interior']:.4f}"
             f" %, bed shear stress error {100 * summary['bed_shear_stress_rel_error']:+.4f} %"
         )
-        print(
-            f"  results in {out}/ (case/, profile.csv, summary.json"
-            f"{'' if args.no_plot else ', profile.png'})"
-        )
+        pictures = ("" if args.no_plot else ", profile.png") + (", column.png" if args.vtk else "")
+        print(f"  results in {out}/ (case/, profile.csv, summary.json{pictures})")
     return 0
 
 
 def cmd_doctor(args: argparse.Namespace) -> int:
-    from fricoll.cli.main import dumps
-    from fricoll.foam.environment import find_openfoam
+    from fricoll.cli.doctor import doctor
 
-    env = find_openfoam()
-    print(
-        dumps(
-            {
-                "openfoam_version": env.version,
-                "wm_options": env.wm_options,
-                "WM_PROJECT_DIR": env.env["WM_PROJECT_DIR"],
-                "solver_account": env.account,
-                "work_root": str(env.work_root),
-                "cache_root": str(env.cache_root),
-            }
-        )
-    )
-    return 0
+    return doctor(clean=args.clean, as_json=args.json)
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
@@ -79,11 +75,28 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     r.add_argument(
         "--vtk",
         action="store_true",
-        help="also write VTK (case/VTK/, checked with meshio) and column.png (pyvista)",
+        help="also write VTK (case/VTK/, checked with meshio) and column.png",
+    )
+    r.add_argument(
+        "--timeout",
+        type=float,
+        metavar="SECONDS",
+        help="stop simpleFoam after this much wall time (the case is kept under failed/)",
+    )
+    r.add_argument(
+        "--owner",
+        metavar="USER",
+        help="as root: hand the results to USER (default: the sudo caller, else root)",
     )
     r.set_defaults(func=cmd_run)
 
-    d = sub.add_parser("doctor", help="show the OpenFOAM installation fricoll will use")
+    d = sub.add_parser(
+        "doctor", help="check every file, program and account a run needs, and say how to fix"
+    )
+    d.add_argument(
+        "--clean", action="store_true", help="also remove work folders left by crashed runs"
+    )
+    d.add_argument("--json", action="store_true", help="print the checks as JSON")
     d.set_defaults(func=cmd_doctor)
 
     from fricoll.studies import bench, compare, stress

@@ -1,10 +1,18 @@
 """Write a scene as a complete, self-describing OpenFOAM case directory.
 
-The files come from ``foamcase/template`` with ``{{key}}`` placeholders. Every placeholder is
-filled with a number formatted here or with a word from a fixed vocabulary, never with text
-taken from the scene, so a scene cannot inject anything into the dictionaries or the C++. The
-C++ of the granular stress (``foamcase/granularStress``) is inlined unchanged: its text, and so
-the compiled library, is the same for every scene.
+The case is ``foamcase/template`` (a valid OpenFOAM case in the layout of the tutorials, with
+``Allrun`` and ``Allclean``) plus three generated files:
+
+* ``system/sceneValues``: every number of the scene, as dictionary entries that the other
+  dictionaries pull in with ``#include "$FOAM_CASE/system/sceneValues"`` and ``$name``;
+* ``system/granularStressCode``: the C++ of the granular stress (``foamcase/granularStress``)
+  as the ``codeInclude``/``codeAddSup``/``codeCorrect`` entries of the coded fvOption, pulled
+  into ``system/fvOptions`` by ``#include``. Its text, and so OpenFOAM's code hash and the
+  compiled library, is the same for every scene;
+* ``scene.toml`` and ``fricoll-case.json``: what made the case.
+
+Every value is a number formatted here (finite, within OpenFOAM's range, else an error naming
+the entry) or a word from a fixed vocabulary, never text taken from the scene.
 """
 
 from __future__ import annotations
@@ -12,11 +20,12 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import re
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
 from fricoll import __version__
+from fricoll.base.errors import FricollError
 from fricoll.base.resources import foamcase_dir
 from fricoll.core.numerics import discharge_tolerance, residual_tolerance, shear_rate_floor
 from fricoll.core.reference import Reference, graded_faces, reference
@@ -24,8 +33,28 @@ from fricoll.core.scene import Scene, scene_to_toml
 
 CODE_NAME = "fricollGranularStress"
 COLUMN_WIDTH = 1.0  # m, along-slope length and width of the 1-D column
-_PLACEHOLDER = re.compile(r"\{\{([a-z_0-9A-Z]+)\}\}")
+VALUES_FILE = "system/sceneValues"
+CODE_FILE = "system/granularStressCode"
 _CLOSURE_WORDS = {"frictional-collisional": "frictionalCollisional", "mu-i": "muI"}
+#: magnitudes OpenFOAM reads back as the same double (strtod range with margin; VSMALL 1e-300)
+FOAM_NUMBER_RANGE = (1e-290, 1e290)
+_HEADER = r"""/*--------------------------------*- C++ -*----------------------------------*\
+| =========                 |                                                 |
+| \\      /  F ield         | OpenFOAM: The Open Source CFD Toolbox           |
+|  \\    /   O peration     | Version:  v1912                                 |
+|   \\  /    A nd           | Website:  www.openfoam.com                      |
+|    \\/     M anipulation  |                                                 |
+\*---------------------------------------------------------------------------*/
+FoamFile
+{{
+    version     2.0;
+    format      ascii;
+    class       dictionary;
+    object      {object};
+}}
+// * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * //
+"""
+_FOOTER = "// ************************************************************************* //\n"
 
 
 @dataclass(frozen=True)
@@ -44,6 +73,26 @@ class CodedSource:
             h.update(b"\0")
         return h.hexdigest()
 
+    def dictionary(self) -> str:
+        """``system/granularStressCode``: the code entries, the C++ inlined unchanged."""
+        blocks = []
+        for key, text in (
+            ("codeInclude", self.include),
+            ("codeAddSup", self.add_sup),
+            ("codeCorrect", self.correct),
+            ("codeConstrain", ""),
+        ):
+            body = text.rstrip("\n")
+            blocks.append(f"{key}\n#{{\n{body}\n#}};\n" if body else f"{key}\n#{{\n#}};\n")
+        return (
+            _HEADER.format(object="granularStressCode")
+            + "// The C++ of fricoll's granular stress (foamcase/granularStress/ in fricoll),\n"
+            "// identical for every scene. #include'd by system/fvOptions.\n\n"
+            + "\n".join(blocks)
+            + "\n"
+            + _FOOTER
+        )
+
 
 def coded_source() -> CodedSource:
     d = foamcase_dir() / "granularStress"
@@ -54,89 +103,122 @@ def coded_source() -> CodedSource:
     )
 
 
-def _num(x: float) -> str:
-    if not math.isfinite(x):
-        raise ValueError(f"non-finite number {x!r} cannot go into an OpenFOAM dictionary")
-    return repr(float(x))
+def _num(key: str, x: float) -> str:
+    """``x`` as OpenFOAM reads it back exactly; an error naming ``key`` when it cannot be."""
+    x = float(x)
+    lo, hi = FOAM_NUMBER_RANGE
+    if not math.isfinite(x) or (x != 0.0 and not lo <= abs(x) <= hi):
+        raise FricollError(
+            f"case entry {key} = {x!r} is outside what an OpenFOAM dictionary holds "
+            f"(finite, 0 or {lo:g} <= |x| <= {hi:g}): check the scene keys it is made from"
+        )
+    return repr(x)
 
 
 def initial_field(scene: Scene, ref: Reference) -> str:
-    """``internalField`` entry of 0/U for the scene's ``[solver] initial``."""
+    """``internalField`` of 0/U for the scene's ``[solver] initial``."""
     mode = scene.solver.initial
     if mode == "rest":
         return "uniform (0 0 0)"
     faces = graded_faces(scene.channel.depth, scene.mesh.cells, scene.mesh.grading)
     u = ref.cell_means(faces) * (2.0 if mode == "twice-theory" else 1.0)
-    body = "\n".join(f"({v:.17g} 0 0)" for v in u)
+    body = "\n".join(f"({_num('initialVelocity', v)} 0 0)" for v in u)
     return f"nonuniform List<vector>\n{len(u)}\n(\n{body}\n)"
 
 
-def case_values(scene: Scene, code: CodedSource) -> dict[str, str]:
-    """Every placeholder's text for ``scene``."""
+def case_values(scene: Scene, code: CodedSource | None = None) -> dict[str, str]:
+    """Every entry of ``system/sceneValues`` for ``scene``: OpenFOAM name -> text."""
+    del code  # the values do not depend on the C++ (kept for callers that pass it)
     m, c, mod, s = scene.material, scene.channel, scene.model, scene.solver
     ref = reference(scene)
-    return {
-        "scene_name": scene.name,
-        "max_iterations": str(s.max_iterations),
-        "column_width": _num(COLUMN_WIDTH),
-        "tolerance": _num(residual_tolerance(scene)),
-        "discharge_tolerance": _num(discharge_tolerance(scene)),
-        "discharge_checks": str(s.discharge_checks),
-        "bed_area": _num(COLUMN_WIDTH**2),
-        "relaxation": _num(s.relaxation),
-        "depth": _num(c.depth),
-        "cells": str(scene.mesh.cells),
-        "grading": _num(scene.mesh.grading),
-        "fluid_viscosity": _num(m.fluid_viscosity),
-        "mixture_density": _num(m.mixture_density),
-        "fluid_kinematic_viscosity": _num(m.fluid_viscosity / m.mixture_density),
-        "initial": s.initial,
-        "initial_field": initial_field(scene, ref),
-        "gravity_downslope": _num(c.gravity * math.sin(c.theta)),
-        "code_name": CODE_NAME,
-        "closure": _CLOSURE_WORDS[mod.closure],
-        "linearization": s.linearization,
-        "unidirectional": "yes" if s.unidirectional else "no",
-        "buoyant_density": _num(m.buoyant_density),
-        "particle_density": _num(m.particle_density),
-        "particle_diameter": _num(m.particle_diameter),
-        "gravity": _num(c.gravity),
-        "slope": _num(c.slope),
-        "friction_coefficient": _num(scene.friction_coefficient),
-        "collisional_coefficient": _num(1.0 / mod.A**2),
-        "mu_s": _num(mod.mu_s),
-        "mu_2": _num(mod.mu_2),
-        "I_0": _num(mod.I_0),
-        "shear_rate_floor": _num(shear_rate_floor(scene, ref)),
-        "viscosity_cap": _num(s.viscosity_cap * ref.bed_viscosity),
-        "code_include": code.include.rstrip("\n"),
-        "code_add_sup": code.add_sup.rstrip("\n"),
-        "code_correct": code.correct.rstrip("\n"),
+    numbers = {
+        "depth": c.depth,
+        "columnWidth": COLUMN_WIDTH,
+        "grading": scene.mesh.grading,
+        "relaxation": s.relaxation,
+        "residualTolerance": residual_tolerance(scene),
+        "dischargeTolerance": discharge_tolerance(scene),
+        "bedArea": COLUMN_WIDTH**2,
+        "fluidViscosity": m.fluid_viscosity,
+        "mixtureDensity": m.mixture_density,
+        "fluidKinematicViscosity": m.fluid_viscosity / m.mixture_density,
+        "buoyantDensity": m.buoyant_density,
+        "particleDensity": m.particle_density,
+        "particleDiameter": m.particle_diameter,
+        "gravity": c.gravity,
+        "slope": c.slope,
+        "frictionCoefficient": scene.friction_coefficient,
+        "collisionalCoefficient": 1.0 / mod.A**2,
+        "muS": mod.mu_s,
+        "mu2": mod.mu_2,
+        "I0": mod.I_0,
+        "shearRateFloor": shear_rate_floor(scene, ref),
+        "viscosityCap": s.viscosity_cap * ref.bed_viscosity,
     }
+    out = {k: _num(k, v) for k, v in numbers.items()}
+    out["downslopeGravity"] = f"({_num('downslopeGravity', c.gravity * math.sin(c.theta))} 0 0)"
+    out["cells"] = str(scene.mesh.cells)
+    out["maxIterations"] = str(s.max_iterations)
+    out["dischargeChecks"] = str(s.discharge_checks)
+    out["closure"] = _CLOSURE_WORDS[mod.closure]
+    out["linearization"] = s.linearization
+    out["unidirectional"] = "yes" if s.unidirectional else "no"
+    out["initialVelocity"] = initial_field(scene, ref)
+    return out
 
 
-def render(text: str, values: dict[str, str], where: str) -> str:
-    def sub(mt: re.Match[str]) -> str:
-        key = mt.group(1)
-        if key not in values:
-            raise KeyError(f"template {where}: no value for placeholder {{{{{key}}}}}")
-        return values[key]
+_GROUPS = (
+    ("Mesh: the 1-D column [m], cells across the depth, top/bed cell height", (
+        "depth", "columnWidth", "cells", "grading")),
+    ("Run control", (
+        "maxIterations", "relaxation", "residualTolerance", "dischargeTolerance",
+        "dischargeChecks", "bedArea")),
+    ("Fluid and mixture [Pa s, kg/m^3, m^2/s]", (
+        "fluidViscosity", "mixtureDensity", "fluidKinematicViscosity")),
+    ("Granular stress (read by the coded source; see granularStressCode)", (
+        "closure", "linearization", "unidirectional", "buoyantDensity", "particleDensity",
+        "particleDiameter", "gravity", "slope", "frictionCoefficient",
+        "collisionalCoefficient", "muS", "mu2", "I0", "shearRateFloor", "viscosityCap")),
+    ("Body force g sin(theta) down the slope [m/s^2]", ("downslopeGravity",)),
+    ("Initial velocity [m/s] ([solver] initial)", ("initialVelocity",)),
+)  # fmt: skip
 
-    return _PLACEHOLDER.sub(sub, text)
+
+def values_dictionary(scene: Scene, values: dict[str, str]) -> str:
+    """Text of ``system/sceneValues``."""
+    lines = [
+        _HEADER.format(object="sceneValues"),
+        f"// Numbers of the fricoll scene {scene.name} (scene.toml), SI units. The other",
+        "// dictionaries read them with #include and $name; edit them here.",
+        "",
+    ]
+    listed = [k for _, keys in _GROUPS for k in keys]
+    assert sorted(listed) == sorted(values), "every value belongs to one group"
+    for title, keys in _GROUPS:
+        lines.append(f"// {title}")
+        for k in keys:
+            lines.append(f"{k:<24}{values[k]};")
+        lines.append("")
+    lines.append(_FOOTER.rstrip("\n"))
+    return "\n".join(lines) + "\n"
 
 
 def write_case(scene: Scene, case: Path, code: CodedSource | None = None) -> Path:
     """Write ``scene`` as an OpenFOAM case in ``case`` (created; must not hold another case)."""
     code = code or coded_source()
-    values = case_values(scene, code)
+    values = case_values(scene)
     template = foamcase_dir() / "template"
     case.mkdir(parents=True, exist_ok=True)
     for src in sorted(template.rglob("*")):
-        if src.is_file():
-            rel = src.relative_to(template)
+        rel = src.relative_to(template)
+        if src.is_file() and str(rel) != VALUES_FILE:
             dst = case / rel
             dst.parent.mkdir(parents=True, exist_ok=True)
-            dst.write_text(render(src.read_text(), values, str(rel)))
+            shutil.copyfile(src, dst)
+            if src.stat().st_mode & 0o111:
+                dst.chmod(0o755)
+    (case / VALUES_FILE).write_text(values_dictionary(scene, values))
+    (case / CODE_FILE).write_text(code.dictionary())
     (case / "scene.toml").write_text(scene_to_toml(scene))
     ref = reference(scene)
     meta = {
@@ -148,6 +230,11 @@ def write_case(scene: Scene, case: Path, code: CodedSource | None = None) -> Pat
         "theory_discharge_m2_s": ref.discharge,
         "theory_bed_shear_stress_Pa": ref.bed_shear_stress,
         "column_width_m": COLUMN_WIDTH,
+        "environment": (
+            "source /opt/fricoll/OpenFOAM-v1912/etc/bashrc WM_MPLIB=SYSTEMOPENMPI "
+            "WM_LABEL_SIZE=32 WM_COMPILER=Gcc WM_PRECISION_OPTION=DP"
+        ),
+        "rerun": "./Allclean && ./Allrun (as an ordinary user, in that environment)",
     }
     (case / "fricoll-case.json").write_text(json.dumps(meta, indent=2) + "\n")
     (case / "case.foam").touch()

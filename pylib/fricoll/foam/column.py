@@ -1,19 +1,18 @@
-"""Scene -> OpenFOAM case -> blockMesh + simpleFoam -> profile validated against the theory.
+"""The 1-D column of a uniform channel: scene -> case -> blockMesh + simpleFoam -> evaluation.
 
-``run_scene`` is what ``fricoll run`` does. Outputs in ``out``:
-``case/`` (the whole case, logs included), ``profile.csv``, ``summary.json``, ``profile.png``.
-When fricoll runs as root the case is built and run in a folder owned by the solver account
-and copied to ``out/case`` afterwards, whether the run succeeded or not.
+:func:`run_column` writes the case into a folder it is given (a fresh work folder of the solver
+account when fricoll runs as root, else the results' attempt folder), links the compiled
+library, runs the two applications and compares the solved velocity with the theory. It writes
+nothing outside the case: the results folder (profile.csv, summary.json, pictures, the swap
+into ``--out``) is :mod:`fricoll.api`'s job.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import re
-import shutil
 import time
-import uuid
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,16 +25,66 @@ from fricoll.core.numerics import discharge_tolerance, residual_tolerance, yield
 from fricoll.core.reference import reference
 from fricoll.core.scene import Scene
 from fricoll.foam.case import coded_source, write_case
-from fricoll.foam.environment import FoamEnvironment, find_openfoam
+from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.fields import face_heights, latest_time, read_vector_field
 from fricoll.foam.library_cache import ensure_library
 from fricoll.foam.runner import run_app
 
 INTERIOR_FRACTION = 0.9  # cells with y/h <= 0.9 count as interior (the surface is singular)
 _RESIDUAL = re.compile(r"Solving for (U[xyz]), Initial residual = (\S+),")
-_DISCHARGE = re.compile(r"^fricoll: discharge (\S+) ")  # printed by granularStressCorrect.C
+# printed by granularStressCorrect.C once per iteration
+_DISCHARGE = re.compile(r"^fricoll: discharge (\S+) relative change (\S+)")
 _CONVERGED = re.compile(r"^fricoll: converged in")
 BLOW_UP_FACTOR = 1e6  # |q| above this times the theory's q: diverged
+PROFILE_COLUMNS = (
+    "y_m",
+    "u_foam_m_s",
+    "u_theory_m_s",
+    "u_theory_point_m_s",
+    "rel_error",
+    "y_low_m",
+    "y_high_m",
+)
+
+
+class ConvergenceBar:
+    """A progress bar on the convergence criterion, not on the iteration limit.
+
+    Its length is the number of decades from a relative discharge change of 1 down to the
+    tolerance, plus the consecutive steady iterations required; its position is the decades
+    reached, ``-log10(change)``, so it fills as the run approaches convergence and its time
+    estimate refers to convergence. Drawn only on a terminal (tqdm on stderr).
+    """
+
+    def __init__(self, tolerance: float, checks: int, label: str):
+        import sys
+
+        self.decades = max(1.0, -math.log10(tolerance))
+        self.checks = checks
+        self.bar: Any = None
+        if sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(
+                total=round(self.decades + checks, 1),
+                desc=label,
+                unit="decade",
+                leave=False,
+                dynamic_ncols=True,
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} decades "
+                "of discharge change [{elapsed}<{remaining}]",
+            )
+
+    def update(self, change: float, steady: int) -> None:
+        if self.bar is None:
+            return
+        reached = min(self.decades, -math.log10(max(change, 1e-300))) if change > 0 else 0.0
+        self.bar.n = round(max(0.0, reached) + min(steady, self.checks), 1)
+        self.bar.refresh()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 @dataclass
@@ -43,9 +92,12 @@ class SimpleMonitor:
     """Watches simpleFoam's output: residuals, discharge, convergence, divergence."""
 
     q_theory: float
+    tolerance: float = 0.0
+    bar: ConvergenceBar | None = None
     residuals: list[float] = field(default_factory=list)
     discharges: list[float] = field(default_factory=list)
     converged: bool = False
+    _steady: int = 0
 
     def __call__(self, line: str) -> str | None:
         if (m := _RESIDUAL.search(line)) is not None:
@@ -64,109 +116,83 @@ class SimpleMonitor:
                     f"the theory's {self.q_theory:.4g} m^2/s"
                 )
             self.discharges.append(q)
+            change = float(m.group(2))
+            self._steady = self._steady + 1 if 0 <= change < self.tolerance else 0
+            if self.bar is not None and len(self.discharges) > 1:
+                self.bar.update(change, self._steady)
         elif _CONVERGED.search(line):
             self.converged = True
         return None
 
 
-def _prepare_out(out: Path) -> Path:
-    case = out / "case"
-    if case.exists():
-        if not (case / "fricoll-case.json").exists():
-            raise FricollError(f"{case} exists and is not a fricoll case: not overwriting it")
-        shutil.rmtree(case)
-    out.mkdir(parents=True, exist_ok=True)
-    return case
+@dataclass
+class ColumnRun:
+    """A converged column run, evaluated against the theory."""
+
+    case: Path  #: where the case was run
+    summary: dict[str, Any]  #: the numbers of summary.json (without the output paths)
+    profile: dict[str, np.ndarray]  #: cell-wise columns, :data:`PROFILE_COLUMNS`
 
 
-def run_scene(
+Notify = Callable[[str], None]
+
+
+def run_column(
     scene: Scene,
-    out: Path,
-    progress: bool = True,
-    plot: bool = True,
-    env: FoamEnvironment | None = None,
+    case: Path,
+    env: FoamEnvironment,
+    progress: bool = False,
     timeout_s: float | None = None,
     vtk: bool = False,
-) -> dict[str, Any]:
-    """Run ``scene`` with OpenFOAM, write the outputs into ``out``, return the summary.
-
-    Raises SolverError (case kept) when a step fails, diverges, or does not converge, or when
-    simpleFoam runs longer than ``timeout_s`` seconds of wall time (cause ``timed out: ...``).
-    """
-    t_start = time.perf_counter()
+    notify: Notify | None = None,
+) -> ColumnRun:
+    """Write ``scene`` into ``case``, run it, evaluate it; raise SolverError (case kept)."""
     timings: dict[str, float] = {}
-    env = env or find_openfoam()
     ref = reference(scene)
     code = coded_source()
-    final_case = _prepare_out(out)
-    if env.work_root is not None:
-        work = env.work_root / f"{scene.name}-{uuid.uuid4().hex[:8]}"
-    else:
-        work = final_case
-    monitor = SimpleMonitor(ref.discharge)
-    try:
-        t = time.perf_counter()
-        write_case(scene, work, code)
-        if work != final_case:
-            env.hand_over(work)
-        timings["write_case_s"] = time.perf_counter() - t
-        t = time.perf_counter()
-        compiled = ensure_library(env, code, work)
-        timings["library_s"] = time.perf_counter() - t
-        mesh = run_app(env, "blockMesh", work)
-        timings["blockMesh_s"] = mesh.wall_time_s
-        solve = run_app(
-            env,
-            "simpleFoam",
-            work,
-            monitor=monitor,
-            progress_total=scene.solver.max_iterations if progress else None,
-            timeout_s=timeout_s,
-        )
-        timings["simpleFoam_s"] = solve.wall_time_s
-        iterations = int(float(solve.last_time)) if solve.last_time else 0
-        last_res = monitor.residuals[-1] if monitor.residuals else math.nan
-        if not monitor.converged:
-            raise SolverError(
-                f"not converged: iteration limit {scene.solver.max_iterations} reached, the "
-                f"discharge still changes by {_discharge_change(monitor.discharges):.3g} per "
-                f"iteration (tolerance {discharge_tolerance(scene):g}), Ux residual "
-                f"{last_res:.3g}",
-                solve.command,
-                work,
-                work / "log.simpleFoam",
-                solve.tail,
-            )
-        if not last_res <= residual_tolerance(scene):
-            raise SolverError(
-                f"not converged: the discharge is steady but the Ux residual {last_res:.3g} "
-                f"exceeds the tolerance {residual_tolerance(scene):g}",
-                solve.command,
-                work,
-                work / "log.simpleFoam",
-                solve.tail,
-            )
-        t = time.perf_counter()
-        result = evaluate(scene, work)
-        timings["read_results_s"] = time.perf_counter() - t
-        if vtk:
-            from fricoll.foam.vtk import check_vtk, write_vtk
-
-            t = time.perf_counter()
-            vtk_info = check_vtk(write_vtk(env, work), result["_profile"]["u_foam_m_s"])
-            vtk_info["vtk_file"] = vtk_info["vtk_file"].replace(str(work), str(final_case))
-            timings["vtk_s"] = time.perf_counter() - t
-    except SolverError as exc:
-        if work != final_case:
-            raise exc.moved(final_case) from None
-        raise
-    finally:
-        if work != final_case and work.exists():
-            shutil.copytree(work, final_case, symlinks=True, dirs_exist_ok=True)
-            shutil.rmtree(work, ignore_errors=True)
     t = time.perf_counter()
+    write_case(scene, case, code)
+    timings["write_case_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    compiled = ensure_library(env, code, case, notify=notify)
+    timings["library_s"] = time.perf_counter() - t
+    env.hand_over(case)
+    mesh = run_app(env, "blockMesh", case)
+    timings["blockMesh_s"] = mesh.wall_time_s
+    tol = discharge_tolerance(scene)
+    bar = ConvergenceBar(tol, scene.solver.discharge_checks, scene.name) if progress else None
+    monitor = SimpleMonitor(ref.discharge, tol, bar)
+    try:
+        solve = run_app(env, "simpleFoam", case, monitor=monitor, timeout_s=timeout_s)
+    finally:
+        if bar is not None:
+            bar.close()
+    timings["simpleFoam_s"] = solve.wall_time_s
+    iterations = int(float(solve.last_time)) if solve.last_time else 0
+    last_res = monitor.residuals[-1] if monitor.residuals else math.nan
+    if not monitor.converged:
+        raise SolverError(
+            f"not converged: iteration limit {scene.solver.max_iterations} reached, the "
+            f"discharge still changes by {_discharge_change(monitor.discharges):.3g} per "
+            f"iteration (tolerance {tol:g}), Ux residual {last_res:.3g}",
+            solve.command,
+            case,
+            solve.log,
+            solve.tail,
+        )
+    if not last_res <= residual_tolerance(scene):
+        raise SolverError(
+            f"not converged: the discharge is steady but the Ux residual {last_res:.3g} "
+            f"exceeds the tolerance {residual_tolerance(scene):g}",
+            solve.command,
+            case,
+            solve.log,
+            solve.tail,
+        )
+    t = time.perf_counter()
+    result = evaluate(scene, case)
+    timings["read_results_s"] = time.perf_counter() - t
     profile = result.pop("_profile")
-    _write_profile(out / "profile.csv", profile)
     summary: dict[str, Any] = {
         "scene": scene.name,
         "closure": scene.model.closure,
@@ -176,27 +202,20 @@ def run_scene(
         "cells": scene.mesh.cells,
         "grading": scene.mesh.grading,
         "yield_excess": yield_excess(scene),
-        "discharge_tolerance_used": discharge_tolerance(scene),
+        "discharge_tolerance_used": tol,
         "residual_tolerance_used": residual_tolerance(scene),
         **result,
         "openfoam_version": env.version,
-        "case": str(final_case),
         "solver_wall_time_s": timings["simpleFoam_s"],
     }
-    if plot:
-        from fricoll.post.plots import plot_profile
-
-        plot_profile(profile, scene, out / "profile.png")
     if vtk:
-        from fricoll.foam.vtk import render_column
+        from fricoll.foam.vtk import check_vtk, write_vtk
 
-        summary.update(vtk_info)
-        summary["column_png"] = str(render_column(final_case, out / "column.png"))
-    timings["outputs_s"] = time.perf_counter() - t
+        t = time.perf_counter()
+        summary.update(check_vtk(write_vtk(env, case), profile["u_foam_m_s"]))
+        timings["vtk_s"] = time.perf_counter() - t
     summary["timings_s"] = timings
-    summary["wall_time_s"] = time.perf_counter() - t_start
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    return summary
+    return ColumnRun(case, summary, profile)
 
 
 def _discharge_change(qs: list[float]) -> float:
@@ -250,15 +269,14 @@ def evaluate(scene: Scene, case: Path) -> dict[str, Any]:
     }
 
 
-def _write_profile(path: Path, profile: dict[str, np.ndarray]) -> None:
-    cols = [
-        "y_m",
-        "u_foam_m_s",
-        "u_theory_m_s",
-        "u_theory_point_m_s",
-        "rel_error",
-        "y_low_m",
-        "y_high_m",
-    ]
-    data = np.column_stack([profile[c] for c in cols])
-    np.savetxt(path, data, delimiter=",", header=",".join(cols), comments="", fmt="%.12g")
+def profile_csv(profile: dict[str, np.ndarray]) -> bytes:
+    """``profile.csv``: :data:`PROFILE_COLUMNS`, one row per cell from the bed up.
+
+    Written with numpy (``%.12g``): pandas would cost its 0.7 s import on every run.
+    """
+    import io
+
+    buf = io.StringIO()
+    data = np.column_stack([profile[c] for c in PROFILE_COLUMNS])
+    np.savetxt(buf, data, delimiter=",", header=",".join(PROFILE_COLUMNS), comments="", fmt="%.12g")
+    return buf.getvalue().encode()

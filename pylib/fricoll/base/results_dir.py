@@ -1,0 +1,244 @@
+"""A results folder (``--out``) that no way of stopping a run can damage.
+
+A run writes everything into a fresh attempt folder ``OUT/.attempt-<stamp>-<random>/`` and, only
+once it is complete, swaps it in: the previous results (``case/``, ``profile.csv``,
+``summary.json``, the pictures) are moved aside and the new ones renamed into place with
+signals blocked, then the old ones are deleted. A run that fails or is stopped (Ctrl-C,
+SIGTERM, SIGHUP, a full disk) leaves the previous results as they were and keeps its own
+attempt as ``OUT/failed/<stamp>/`` (with ``error.txt``). An attempt left behind by a killed
+process is moved to ``failed/`` by the next run.
+
+Safety when fricoll runs as root: ``OUT`` must belong to the caller (root) or to the user the
+results are for (``owner``: ``--owner`` or the ``sudo`` caller); one writer at a time (an
+``flock`` on ``OUT/.fricoll.lock``); every file is created relative to an open folder fd with
+``O_EXCL | O_NOFOLLOW`` and renamed into place, so a symlink planted in ``OUT`` is never
+written through.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import fcntl
+import os
+import pwd
+import secrets
+import shutil
+import signal
+import stat
+import time
+from pathlib import Path
+
+from fricoll.base import safefs
+from fricoll.base.errors import FricollError
+
+LOCK_NAME = ".fricoll.lock"
+FAILED = "failed"
+_ATTEMPT = ".attempt-"
+_TRASH = ".trash-"
+_SIGNALS = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
+_DIR_FLAGS = os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | os.O_CLOEXEC
+
+
+def results_owner(owner: str | None = None) -> tuple[int, int] | None:
+    """(uid, gid) the results are handed to when running as root: ``owner`` (a user name or
+    uid), else the ``sudo`` caller (SUDO_UID/SUDO_GID), else None (root keeps them)."""
+    if owner is not None:
+        try:
+            pw = pwd.getpwuid(int(owner)) if owner.isdigit() else pwd.getpwnam(owner)
+        except (KeyError, ValueError):
+            raise FricollError(f"--owner {owner!r}: no such user on this machine") from None
+        if os.geteuid() != 0 and pw.pw_uid != os.geteuid():
+            raise FricollError(f"--owner {owner!r}: only root can write results for another user")
+        return (pw.pw_uid, pw.pw_gid) if os.geteuid() == 0 else None
+    if os.geteuid() == 0 and os.environ.get("SUDO_UID", "").isdigit():
+        uid = int(os.environ["SUDO_UID"])
+        gid = os.environ.get("SUDO_GID", "")
+        return uid, int(gid) if gid.isdigit() else pwd.getpwuid(uid).pw_gid
+    return None
+
+
+def _user(uid: int) -> str:
+    try:
+        return pwd.getpwuid(uid).pw_name
+    except KeyError:
+        return str(uid)
+
+
+class ResultsDir:
+    """The results folder ``out``, locked for one run; use as a context manager."""
+
+    def __init__(self, out: Path | str, owner: tuple[int, int] | None = None):
+        self.out = Path(out)
+        self.owner = owner
+        self.stamp = time.strftime("%Y%m%dT%H%M%S", time.gmtime())
+        self.attempt = self.out / f"{_ATTEMPT}{self.stamp}-{secrets.token_hex(3)}"
+        self._out_fd = -1
+        self._attempt_fd = -1
+        self._lock_fd = -1
+        self.previous_failures: list[Path] = []
+
+    # -- opening --------------------------------------------------------------------------
+    def __enter__(self) -> ResultsDir:
+        self._open_out()
+        try:
+            self._lock()
+            self.previous_failures = self._rescue_leftovers()
+            os.mkdir(self.attempt.name, 0o700, dir_fd=self._out_fd)
+            self._attempt_fd = os.open(self.attempt.name, _DIR_FLAGS, dir_fd=self._out_fd)
+            self._give(self._attempt_fd, 0o755)
+        except BaseException:
+            self._close()
+            raise
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._close()
+
+    def _open_out(self) -> None:
+        allowed = {os.geteuid()} | ({self.owner[0]} if self.owner else set())
+        try:
+            st = os.stat(self.out)
+        except FileNotFoundError:
+            st = None
+        if st is not None:
+            if not stat.S_ISDIR(st.st_mode):
+                raise FricollError(f"--out {self.out} exists and is not a folder")
+            if st.st_uid not in allowed:
+                raise FricollError(
+                    f"--out {self.out} belongs to user {_user(st.st_uid)}, not to "
+                    f"{' or '.join(_user(u) for u in sorted(allowed))}: fricoll writes results "
+                    f"only into folders of the user they are for (choose another --out"
+                    + (", or --owner " + _user(st.st_uid) if os.geteuid() == 0 else "")
+                    + ")"
+                )
+        else:
+            self.out.mkdir(parents=True, exist_ok=True)
+        self._out_fd = os.open(self.out, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+        st = os.fstat(self._out_fd)
+        if st.st_uid not in allowed:  # swapped between the check and the open
+            raise FricollError(f"--out {self.out} changed owner while opening it")
+        if self.owner and st.st_uid == os.geteuid() and os.geteuid() == 0:
+            os.fchown(self._out_fd, *self.owner)
+
+    def _lock(self) -> None:
+        fd = os.open(
+            LOCK_NAME,
+            os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC | os.O_NONBLOCK,
+            0o644,
+            dir_fd=self._out_fd,
+        )
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise FricollError(f"{self.out / LOCK_NAME} is not a regular file")
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip()
+            os.close(fd)
+            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN):
+                raise FricollError(
+                    f"another fricoll run (pid {holder or '?'}) is writing into {self.out}: "
+                    "wait for it to end or choose another --out"
+                ) from None
+            raise
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        self._lock_fd = fd
+
+    def _rescue_leftovers(self) -> list[Path]:
+        """Attempts of killed runs go to ``failed/``; half-swapped trash is removed."""
+        rescued = []
+        for name in sorted(os.listdir(self._out_fd)):
+            if name.startswith(_TRASH):
+                self._rmtree(name)
+            elif name.startswith(_ATTEMPT):
+                rescued.append(self._to_failed(name, name[len(_ATTEMPT) :] + "-incomplete"))
+        return rescued
+
+    # -- writing into the attempt ---------------------------------------------------------
+    def write(self, name: str, data: bytes | str, mode: int = 0o644) -> Path:
+        """Write ``name`` into the attempt folder (atomically, no-follow, owned by ``owner``)."""
+        if "/" in name or name.startswith("."):
+            raise ValueError(f"result file name {name!r}: a plain name is required")
+        raw = data.encode() if isinstance(data, str) else data
+        safefs.write_atomic(self._attempt_fd, name, raw, mode)
+        if self.owner and os.geteuid() == 0:
+            os.chown(name, *self.owner, dir_fd=self._attempt_fd, follow_symlinks=False)
+        return self.attempt / name
+
+    def _give(self, fd: int, mode: int) -> None:
+        os.fchmod(fd, mode)
+        if self.owner and os.geteuid() == 0:
+            os.fchown(fd, *self.owner)
+
+    # -- ending ---------------------------------------------------------------------------
+    def publish(self) -> None:
+        """Swap the attempt's entries into ``out``, replacing the previous results whole."""
+        new = [n for n in sorted(os.listdir(self._attempt_fd)) if not n.startswith(".")]
+        trash = f"{_TRASH}{self.stamp}-{secrets.token_hex(3)}"
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+        try:
+            os.mkdir(trash, 0o700, dir_fd=self._out_fd)
+            trash_fd = os.open(trash, _DIR_FLAGS, dir_fd=self._out_fd)
+            try:
+                for n in PUBLISHED:
+                    if _exists(self._out_fd, n):
+                        os.rename(n, n, src_dir_fd=self._out_fd, dst_dir_fd=trash_fd)
+                for n in new:
+                    os.rename(n, n, src_dir_fd=self._attempt_fd, dst_dir_fd=self._out_fd)
+            finally:
+                os.close(trash_fd)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        self._rmtree(trash)
+        os.close(self._attempt_fd)
+        self._attempt_fd = -1
+        self._rmtree(self.attempt.name)
+
+    def keep_failed(self, message: str) -> Path:
+        """Move the attempt to ``failed/<stamp>/`` with ``error.txt``; return its path."""
+        with contextlib.suppress(OSError):  # a full disk: the attempt is still kept
+            self.write("error.txt", message.rstrip("\n") + "\n")
+        return self._to_failed(self.attempt.name, self.stamp)
+
+    def _to_failed(self, name: str, label: str) -> Path:
+        """Rename ``out/name`` to ``out/failed/<label>`` (a free name); return the new path."""
+        try:
+            os.mkdir(FAILED, 0o755, dir_fd=self._out_fd)
+            if self.owner and os.geteuid() == 0:
+                os.chown(FAILED, *self.owner, dir_fd=self._out_fd, follow_symlinks=False)
+        except FileExistsError:
+            pass
+        failed_fd = os.open(FAILED, _DIR_FLAGS, dir_fd=self._out_fd)
+        try:
+            slot, i = label, 1
+            while _exists(failed_fd, slot):
+                i += 1
+                slot = f"{label}-{i}"
+            os.rename(name, slot, src_dir_fd=self._out_fd, dst_dir_fd=failed_fd)
+        finally:
+            os.close(failed_fd)
+        return self.out / FAILED / slot
+
+    def _rmtree(self, name: str) -> None:
+        shutil.rmtree(name, dir_fd=self._out_fd, ignore_errors=True)
+
+    def _close(self) -> None:
+        for attr in ("_attempt_fd", "_lock_fd", "_out_fd"):
+            fd = getattr(self, attr)
+            if fd >= 0:
+                os.close(fd)  # closing the lock fd releases the flock
+                setattr(self, attr, -1)
+
+
+#: what a run publishes; the previous run's entries of these names are replaced together
+PUBLISHED = ("case", "profile.csv", "summary.json", "profile.png", "column.png")
+
+
+def _exists(dir_fd: int, name: str) -> bool:
+    try:
+        os.stat(name, dir_fd=dir_fd, follow_symlinks=False)
+        return True
+    except FileNotFoundError:
+        return False
