@@ -11,12 +11,14 @@ for every scene. The cache holds one library per (code hash, OpenFOAM version, W
 
 The cache folders belong to the process owner (root as root) and are read-only to everyone
 else, so the solver account can read and load the library but never change it. Before every use
-the library is verified against the manifest (size, then sha256: about 20 ms for 7.8 MB); a
-missing, truncated, emptied or altered library or manifest is reported through ``notify`` (by
-default a :class:`LibraryCacheWarning`) and rebuilt, which counts as a compile.
+the library is verified against the manifest (size, then sha256: about 10 ms for the 8.5 MB
+library); a missing, truncated, emptied or altered library or manifest is reported through
+``notify`` (by default a :class:`LibraryCacheWarning`) and rebuilt, which counts as a compile.
 
 A case gets a symlink to the cached library (made by root while the case is still root-owned,
-i.e. before :meth:`~fricoll.foam.environment.FoamEnvironment.hand_over`), not a copy. A miss
+i.e. before :meth:`~fricoll.foam.environment.FoamEnvironment.hand_over`), not a copy; OpenFOAM
+loads it without compiling. Only when the solver account could not follow the link (a cache
+below a 0700 folder, as in tests) the case gets a read-only copy instead. A miss
 compiles the library by one SIMPLE iteration of a throw-away copy of the case in its own work
 folder; the library is read out of that account-owned tree with no-follow opens
 (:mod:`fricoll.base.safefs`) and enters the cache by an atomic rename, then the manifest.
@@ -31,6 +33,7 @@ import json
 import os
 import re
 import shutil
+import stat
 import tempfile
 import time
 import warnings
@@ -376,6 +379,42 @@ def _link_library(case: Path, env: FoamEnvironment, lib: Path) -> None:
                 os.fchown(fd, st.st_uid, st.st_gid)
         with suppress(FileNotFoundError):
             os.unlink(lib.name, dir_fd=fd)
-        os.symlink(os.path.realpath(lib), lib.name, dir_fd=fd)
+        if not foreign and not _reachable(lib):
+            # the account could not follow the link (e.g. a cache under a 0700 folder): copy
+            _copy_into(lib, fd)
+        else:
+            os.symlink(os.path.realpath(lib), lib.name, dir_fd=fd)
+    finally:
+        os.close(fd)
+
+
+def _reachable(lib: Path) -> bool:
+    """Whether any user can read ``lib`` through its resolved path (o+x folders, o+r file)."""
+    real = Path(os.path.realpath(lib))
+    try:
+        if not os.stat(real).st_mode & stat.S_IROTH:
+            return False
+        return all(os.stat(p).st_mode & stat.S_IXOTH for p in real.parents)
+    except OSError:
+        return False
+
+
+def _copy_into(lib: Path, dest_fd: int) -> None:
+    """A read-only (0444) copy of the cached library ``lib`` in folder ``dest_fd``."""
+    sfd = safefs.open_dir(lib.parent)
+    try:
+        fd, reason = safefs.open_regular(sfd, lib.name, {os.geteuid()})
+    finally:
+        os.close(sfd)
+    if fd is None:
+        raise FricollError(f"cannot copy the cached library {lib}: {reason}")
+    try:
+        out = safefs.create_file(dest_fd, lib.name, 0o600)
+        try:
+            while chunk := os.read(fd, safefs.CHUNK):
+                os.write(out, chunk)
+            os.fchmod(out, 0o444)
+        finally:
+            os.close(out)
     finally:
         os.close(fd)
