@@ -4,7 +4,9 @@ warnings, defaults and the TOML round trip."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
+import os
 import re
 import tomllib
 from dataclasses import asdict
@@ -16,12 +18,16 @@ import pytest
 from fricoll.base.errors import SceneError
 from fricoll.core.scene import (
     Mesh,
+    Model,
     Scene,
     Solver,
+    check_runnable,
     default_scene,
     default_scene_text,
+    derived_problems,
     load_scene,
     parse_scene,
+    run_problems,
     scene_to_toml,
     steady_window,
 )
@@ -271,36 +277,54 @@ def test_integer_too_large_for_a_float() -> None:
 
 # --- ranges and physics -----------------------------------------------------------------------
 @pytest.mark.parametrize(
-    ("table", "key", "value", "reason"),
+    ("table", "key", "value", "allowed", "reason"),
     [
-        ("material", "particle_diameter", 0.0, "a particle has a size"),
-        ("material", "particle_diameter", -3e-3, "a particle has a size"),
-        ("material", "particle_density", 0.0, "density is positive"),
-        ("material", "particle_density", -2500.0, "density is positive"),
-        ("material", "fluid_density", 0.0, "density is positive"),
-        ("material", "fluid_viscosity", 0.0, "viscosity is positive"),
-        ("channel", "depth", 0.0, "a flowing layer has a depth"),
-        ("channel", "depth", -0.1, "a flowing layer has a depth"),
-        ("channel", "gravity", 0.0, "gravity"),
-        ("model", "A", 0.0, "dissipation constant"),
-        ("model", "C", -1.0, "normal-stress constant"),
-        ("model", "friction_coefficient", 0.0, "Coulomb friction coefficient"),
+        ("material", "particle_diameter", 0.0, "[1e-07, 10] m", "a particle has a size"),
+        ("material", "particle_diameter", -3e-3, "[1e-07, 10] m", "a particle has a size"),
+        ("material", "particle_diameter", 1e-300, "[1e-07, 10] m", "a particle has a size"),
+        ("material", "particle_diameter", 1e300, "[1e-07, 10] m", "a particle has a size"),
+        ("material", "particle_density", 0.0, "[0.001, 100000] kg/m^3", "density is positive"),
+        ("material", "particle_density", -2500.0, "[0.001, 100000] kg/m^3", "density"),
+        ("material", "particle_density", 1e6, "[0.001, 100000] kg/m^3", "osmium"),
+        ("material", "fluid_density", 0.0, "[0.001, 100000] kg/m^3", "density is positive"),
+        ("material", "fluid_density", 1e-320, "[0.001, 100000] kg/m^3", "density is positive"),
+        ("material", "fluid_viscosity", 0.0, "[1e-07, 10000] Pa s", "viscosity is positive"),
+        ("material", "fluid_viscosity", 1e31, "[1e-07, 10000] Pa s", "viscosity is positive"),
+        ("material", "fluid_viscosity", 1e300, "[1e-07, 10000] Pa s", "viscosity is positive"),
+        ("channel", "depth", 0.0, "[1e-05, 1000] m", "a flowing layer has a depth"),
+        ("channel", "depth", -0.1, "[1e-05, 1000] m", "a flowing layer has a depth"),
+        ("channel", "depth", 1e31, "[1e-05, 1000] m", "a flowing layer has a depth"),
+        ("channel", "gravity", 0.0, "[0.1, 100] m/s^2", "gravity"),
+        ("channel", "gravity", 1e-300, "[0.1, 100] m/s^2", "gravity"),
+        ("model", "A", 0.0, "[0.01, 100]", "dissipation constant"),
+        ("model", "C", -1.0, "[0.0001, 1e+06]", "normal-stress constant"),
+        ("model", "friction_coefficient", 0.0, "[0.01, 100]", "Coulomb friction coefficient"),
+        ("model", "I_0", 1e300, "[0.001, 10]", "inertial-number constant"),
+        ("model", "mu_s", 1e-310, "[0.01, 10]", "static friction"),
+        ("solver", "regularization", 1e-301, "[1e-12, 0.5]", "shear-rate floor"),
+        ("solver", "relaxation", 1e-301, "[1e-08, 1]", "under-relaxation"),
+        ("solver", "tolerance", 1e-300, "[1e-15, 1)", "round-off"),
     ],
 )
-def test_non_positive_values(table: str, key: str, value: float, reason: str) -> None:
+def test_values_outside_their_physical_bounds(
+    table: str, key: str, value: float, allowed: str, reason: str
+) -> None:
     p = one(with_(table, **{key: value}))
-    assert f"[{table}] {key} = {value}" in p and "allowed > 0" in p and reason in p
+    assert f"[{table}] {key} = {value}: allowed {allowed} (" in p and reason in p
 
 
 @pytest.mark.parametrize(
     ("table", "key", "value", "allowed"),
     [
-        ("material", "friction_angle", 90.0, "(0, 90)"),
-        ("material", "friction_angle", 0.0, "(0, 90)"),
-        ("material", "random_close_packing", 0.8, "(0, 0.7405]"),
-        ("channel", "slope", 90.0, "(0, 90)"),
-        ("boundary_layer", "restitution", 1.5, "(0, 1]"),
-        ("boundary_layer", "wall_restitution", 1.0, "(0, 1)"),
+        ("material", "friction_angle", 90.0, "[1, 85] deg"),
+        ("material", "friction_angle", 0.0, "[1, 85] deg"),
+        ("material", "random_close_packing", 0.8, "[0.3, 0.7405]"),
+        ("material", "random_close_packing", 1e-300, "[0.3, 0.7405]"),
+        ("material", "percolation_threshold", 0.0, "[0.1, 0.7405)"),
+        ("channel", "slope", 90.0, "(0, 90) deg"),
+        ("boundary_layer", "restitution", 1.5, "[0.05, 1]"),
+        ("boundary_layer", "restitution", 1e-320, "[0.05, 1]"),
+        ("boundary_layer", "wall_restitution", 1.0, "[0.05, 1)"),
         ("mesh", "cells", 3, None),
         ("mesh", "grading", 0.0, None),
         ("solver", "relaxation", 0.0, None),
@@ -312,6 +336,107 @@ def test_out_of_range_values(table: str, key: str, value: float, allowed: str | 
     assert f"[{table}] {key} = {value}: allowed " in p
     if allowed is not None:  # mesh and solver ranges belong to the OpenFOAM side
         assert f"allowed {allowed}" in p
+
+
+def test_bounds_keep_the_extremes_the_studies_use() -> None:
+    """Corners of tests/strategies.py and of the stress sweep's axes stay valid scenes."""
+    ok = [
+        with_("material", fluid_viscosity=1e-7, particle_diameter=1e-4),
+        with_("solver", regularization=1e-9, relaxation=1e-6, max_iterations=9_999_999),
+        with_("solver", discharge_tolerance=0.5, discharge_checks=1, viscosity_cap=1000.0),
+        with_("mesh", cells=1280, grading=0.001),
+        with_("channel", depth=30.0),  # h/R = 20000 for the glass beads
+        with_("channel", gravity=1.0, slope=25.0),
+    ]
+    for d in ok:
+        parse_scene(d)
+    # the widest A, C of the sweep: (0.1, 0.01) and (10, 1e4), slope mid-window
+    for A, C in ((0.1, 0.01), (10.0, 1e4), (0.1, 100.0)):
+        d = with_("model", A=A, C=C)
+        s0 = parse_scene(base())
+        lo, hi = steady_window(s0.material, Model(A=A, C=C), s0.friction_coefficient)
+        d["channel"]["slope"] = 0.5 * (lo + hi)
+        parse_scene(d)
+
+
+def test_depth_of_at_least_half_a_particle_diameter() -> None:
+    # D = 3 mm: 1.5 mm is the least depth (a thin-flow warning); a thinner flow is refused
+    s = parse_scene(with_("channel", depth=1.5e-3))
+    assert s.channel.depth == 1.5e-3 and any("thin flow" in w for w in s.warnings)
+    p = one(with_("channel", depth=1.4e-3))
+    assert "[channel] depth = 0.0014: allowed >= 0.5 x [material] particle_diameter = 0.0015 m" in p
+    assert "half a particle" in p
+
+
+def test_derived_numbers_out_of_range_name_their_keys() -> None:
+    # the bounds keep every derived number in range, so the check is a safety net: exercise it
+    # on scenes built around the validation (dataclasses.replace skips parse_scene)
+    ok = parse_scene(base())
+    assert derived_problems(ok) == []
+    # R = 5e-301 m: V = A sqrt(g R ...) ~ 9e-151 m/s, the bed viscosity tau0/(rho V/h) ~ 4e148
+    # m^2/s, times a cap of 1e60 is 4e208, beyond 1e200; V itself is still representable
+    tiny = dataclasses.replace(
+        ok,
+        material=dataclasses.replace(ok.material, particle_diameter=1e-300),
+        solver=dataclasses.replace(ok.solver, viscosity_cap=1e60),
+    )
+    (p,) = derived_problems(tiny)
+    assert p.startswith(f"{ok.source}: derived viscosity cap x bed viscosity = 4.478e+208 m^2/s")
+    assert "allowed 1e-200 ... 1e+200 in magnitude" in p
+    assert "[material] particle_diameter" in p and "[solver] viscosity_cap" in p
+    # g = 1e-300 m/s^2: g sin(25 deg) = 4.226e-301
+    g0 = dataclasses.replace(ok, channel=dataclasses.replace(ok.channel, gravity=1e-300))
+    probs = derived_problems(g0)
+    assert any("derived downslope gravity g sin(theta) = 4.226e-301" in p for p in probs)
+    assert all("gravity" in p for p in probs)
+
+
+def test_slopes_within_round_off_of_theta1_cannot_be_run() -> None:
+    # one ulp above theta1 the window check passes, but V = A sqrt(g R cos(theta) (tan(theta)
+    # - k rho'/rho)) is ~1e-10 m/s: the fluid stress carries the flow, eq (31) does not
+    s = parse_scene(base())
+    lo, _ = steady_window(s.material, s.model, s.friction_coefficient)
+    near = parse_scene(with_("channel", slope=math.nextafter(lo, 90.0)))
+    (w,) = near.warnings
+    assert "fluid_viscosity" in w and "a run is refused" in w
+    (p,) = run_problems(near)
+    assert "[material] fluid_viscosity = 0.001: allowed" in p and "[channel] slope" in p
+    with pytest.raises(SceneError) as err:
+        check_runnable(near)
+    assert err.value.problems == [p]
+    # 0.25 deg above theta1 (the stress sweep's closest regular axis) is fine
+    assert run_problems(parse_scene(with_("channel", slope=lo + 0.25))) == []
+    check_runnable(parse_scene(base()))
+
+
+def test_viscous_deficit_above_half_cannot_be_run() -> None:
+    # delta = sqrt(mu R A^2/(rho V)), deficit 1.198 delta/h; glass beads (V = 0.0507108 m/s,
+    # rho = 1900, R = 1.5e-3, h = 0.1): mu = 100 Pa s gives 1.198 sqrt(100 * 1.5e-3/(1900 *
+    # 0.0507108))/0.1 = 47.3 % (a warning), mu = 200 Pa s gives 66.8 % (refused for a run)
+    v = 0.0507108
+    assert math.isclose(1.198 * math.sqrt(100 * 1.5e-3 / (1900 * v)) / 0.1, 0.473, rel_tol=2e-3)
+    s = parse_scene(with_("material", fluid_viscosity=100.0))
+    (w,) = s.warnings
+    assert "about 47 %" in w and "refused" not in w
+    assert run_problems(s) == []
+    s = parse_scene(with_("material", fluid_viscosity=200.0), source=SRC)
+    (w,) = s.warnings
+    assert "about 67 %" in w and "above 50 % eq (31) does not describe the flow" in w
+    (p,) = run_problems(s)
+    assert p.startswith(f"{SRC}: [material] fluid_viscosity = 200.0: allowed") and "<= 50 %" in p
+    assert "about 66.8 %" in p and "eq (31) does not describe the flow" in p
+    assert "[channel] depth" in p
+    # the stress sweep's closest approach to theta1 (1e-8 deg, water, h/R = 200) stays runnable
+    d = with_("channel", depth=0.3)
+    d["channel"]["slope"] = steady_window(s.material, s.model, s.friction_coefficient)[0] + 1e-8
+    assert run_problems(parse_scene(d)) == []
+
+
+def test_mesh_far_beyond_need_is_a_warning() -> None:
+    assert parse_scene(with_("mesh", cells=20000)).warnings == ()
+    s = parse_scene(with_("mesh", cells=20001))
+    (w,) = s.warnings
+    assert "[mesh] cells = 20001" in w and "suggested cells = 640" in w
 
 
 def test_wall_restitution_one_would_leave_no_layer_energy_sink() -> None:
@@ -530,6 +655,65 @@ def test_binary_file_is_unreadable(tmp_path: Path) -> None:
     assert f"{f}: cannot read the file" in str(err.value) and "UTF-8" in str(err.value)
 
 
+def test_fifo_is_refused_without_blocking(tmp_path: Path) -> None:
+    fifo = tmp_path / "scene.toml"
+    os.mkfifo(fifo)
+    with pytest.raises(SceneError) as err:
+        load_scene(fifo)  # a plain open() would wait here for a writer, forever
+    assert f"{fifo}: cannot read the file (a FIFO: a scene must be a regular file)" in str(
+        err.value
+    )
+
+
+@pytest.mark.parametrize(
+    ("path", "kind"), [("/dev/zero", "a character device"), ("/dev/null", "a character device")]
+)
+def test_devices_are_refused(path: str, kind: str) -> None:
+    with pytest.raises(SceneError) as err:
+        load_scene(path)  # /dev/zero used to be read until MemoryError
+    assert f"{path}: cannot read the file ({kind}: a scene must be a regular file)" in str(
+        err.value
+    )
+
+
+def test_directory_is_named_as_such(tmp_path: Path) -> None:
+    with pytest.raises(SceneError, match="a directory: a scene must be a regular file"):
+        load_scene(tmp_path)
+
+
+def test_file_larger_than_one_mebibyte(tmp_path: Path) -> None:
+    f = tmp_path / "big.toml"
+    text = scene_to_toml(default_scene())
+    f.write_text(text + "#" * (2**20 - len(text.encode())) + "\n")  # 1 MiB + 1 byte
+    with pytest.raises(SceneError) as err:
+        load_scene(f)
+    assert f"{2**20 + 1} bytes: a scene file is at most 1048576 bytes" in str(err.value)
+    f.write_text(text + "#" * (2**20 - len(text.encode()) - 1) + "\n")  # exactly 1 MiB: fine
+    assert load_scene(f).to_dict() == default_scene().to_dict()
+
+
+def test_unprintable_path_is_escaped_in_source_and_case_toml(tmp_path: Path) -> None:
+    d = tmp_path / "a\nname = 'evil'\n[x]\x1b[31m"
+    d.mkdir()
+    f = d / "s.toml"
+    f.write_text(scene_to_toml(default_scene()))
+    s = load_scene(f)
+    assert s.source.isprintable() and "\n" not in s.source and "\x1b" not in s.source
+    assert s.source == str(f).replace("\n", "\\n").replace("\x1b", "\\x1b")
+    text = scene_to_toml(s)
+    assert text.splitlines()[0] == f"# fricoll scene, every default resolved (source: {s.source})"
+    assert set(tomllib.loads(text)) == set(s.to_dict())  # no key injected
+    assert "x" not in tomllib.loads(text)
+    # the same through parse_scene's own source argument, and in error messages
+    with pytest.raises(SceneError) as err:
+        parse_scene(with_("channel", slope=80.0), source="line1\nline2")
+    assert err.value.source == "line1\\nline2" and "\n  - line1\\nline2: [channel]" in str(
+        err.value
+    )
+    # a printable path (spaces, accents) is kept as it is
+    assert parse_scene(base(), source="dir é/x y.toml").source == "dir é/x y.toml"
+
+
 def test_file_problems_name_the_file(tmp_path: Path) -> None:
     f = tmp_path / "steep.toml"
     f.write_text(scene_to_toml(default_scene()).replace("slope = 25.0", "slope = 70.0"))
@@ -571,11 +755,25 @@ def test_coulomb_number_warnings() -> None:
     assert "N_Co(h/2) = 0.00395" in w and "2 decades" in w
     # 2500 * 0.0015 / (1900 * 0.15) = 0.0131579: within two decades
     assert parse_scene(with_("channel", depth=0.3)).warnings == ()
-    # very shallow: N_Co(h/2) = 3.75/(1900 * 1.5e-5) = 131.6 > 100, and h/R = 0.02 < 20
-    s = parse_scene(with_("channel", depth=3e-5))
-    assert len(s.warnings) == 3  # and the fluid viscosity's discharge deficit
-    assert any("N_Co(h/2) = 132" in w for w in s.warnings)
+    # the high side, N_Co(h/2) = rho_p R/(rho h/2) > 100, needs a flow about a particle thick
+    # and dilute: dry grains (rho_p = 2650, air 1.2) at phi = 0.01, rho = 26.5 + 0.99 * 1.2 =
+    # 27.688, h = R = 5e-4 m: N_Co(h/2) = 2 * 2650/27.688 = 191.4, mid-window slope
+    d = with_(
+        "material",
+        particle_density=2650.0,
+        fluid_density=1.2,
+        fluid_viscosity=1.8e-5,
+        particle_diameter=1e-3,
+        solid_fraction=0.01,
+    )
+    rho, rho_b = 27.688, 0.01 * 2648.8
+    t1 = math.degrees(math.atan(rho_b / rho / math.sqrt(3)))
+    t2 = math.degrees(math.atan(rho_b / rho * (2 + 1 / math.sqrt(3))))
+    d["channel"].update(depth=5e-4, slope=0.5 * (t1 + t2))
+    s = parse_scene(d)
+    assert any("N_Co(h/2) = 191 " in w for w in s.warnings)
     assert any("thin flow" in w for w in s.warnings)
+    assert any("percolation" in w for w in s.warnings)
 
 
 def test_relaxation_warning_with_newton() -> None:

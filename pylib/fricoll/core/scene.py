@@ -13,11 +13,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import re
+import stat
 import tomllib
+import warnings as warnings_module
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from fricoll.base.errors import SceneError
 from fricoll.core import theory as th
@@ -26,6 +31,9 @@ GRAVITY = 9.81  # m/s^2
 RANDOM_CLOSE_PACKING = 0.635  # phi_m for monodisperse spheres (paper, section I)
 PERCOLATION_THRESHOLD = 0.52  # phi_c ~ pi/6 for spheres (paper, section I)
 THIN_FLOW_H_OVER_R = 20.0  # below: collisional rather than frictional-collisional (section V)
+#: error below: a flow thinner than half a particle has no depth profile at all (a larger
+#: factor, e.g. 2, needs tests/test_theory_properties.py's depth factors >= 0.16 first)
+MIN_DEPTH_DIAMETERS = 0.5
 COULOMB_DECADES = 2.0  # warn when the mid-depth Coulomb number is outside 10^(+-2)
 
 CLOSURES = ("frictional-collisional", "mu-i")
@@ -150,10 +158,8 @@ class Scene:
 
     @property
     def friction_coefficient(self) -> float:
-        """k [-]: model.friction_coefficient or tan(friction_angle)."""
-        if self.model.friction_coefficient is not None:
-            return self.model.friction_coefficient
-        return math.tan(math.radians(self.material.friction_angle))
+        """k [-]: model.friction_coefficient or tan(friction_angle) (see :func:`k_of`)."""
+        return k_of(self.material, self.model)
 
     def to_dict(self) -> dict[str, Any]:
         """Every key with its resolved value (defaults filled in), as TOML tables."""
@@ -191,63 +197,144 @@ _CLASSES = {
 _REQUIRED_TABLES = ("material", "channel")
 
 
-def _positive(reason: str) -> _Check:
-    return lambda v: None if v > 0 else ("> 0", reason)
+def _between(
+    lo: float,
+    hi: float,
+    reason: str,
+    lo_open: bool = True,
+    hi_open: bool = True,
+    unit: str = "",
+) -> _Check:
+    """A range check: lo < v < hi (``*_open``) or lo <= v <= hi; ``unit`` is shown after it."""
+    suffix = f" {unit}" if unit else ""
 
-
-def _between(lo: float, hi: float, reason: str, lo_open=True, hi_open=True) -> _Check:
-    def check(v: float):
+    def check(v: float) -> tuple[str, str] | None:
         ok_lo = v > lo if lo_open else v >= lo
         ok_hi = v < hi if hi_open else v <= hi
         if ok_lo and ok_hi:
             return None
-        return (f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}", reason)
+        low, high = "(" if lo_open else "[", ")" if hi_open else "]"
+        return (f"{low}{lo:g}, {hi:g}{high}{suffix}", reason)
 
     return check
+
+
+def _closed(lo: float, hi: float, reason: str, unit: str = "") -> _Check:
+    return _between(lo, hi, reason, lo_open=False, hi_open=False, unit=unit)
 
 
 def _choice(options: tuple[str, ...]) -> _Check:
     return lambda v: None if v in options else (" | ".join(options), "a fixed vocabulary")
 
 
+# Bounds: each a physical or numerical range, wide enough for lab, field and scaled (SedFoam)
+# units, narrow enough that every product the case and the theory form stays a normal double
+# (docs/scenes.md gives the reasoning per key).
 _NUM = float
 _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
     "material": {
-        "particle_density": (_NUM, _positive("a density is positive")),
-        "fluid_density": (_NUM, _positive("a density is positive (air for a dry flow)")),
-        "fluid_viscosity": (_NUM, _positive("a viscosity is positive")),
-        "particle_diameter": (_NUM, _positive("a particle has a size")),
+        "particle_density": (
+            _NUM,
+            _closed(
+                1e-3,
+                1e5,
+                "a density is positive: from scaled units (SedFoam's rho_p = 1) to above the "
+                "densest solid (osmium, 22 600 kg/m^3)",
+                "kg/m^3",
+            ),
+        ),
+        "fluid_density": (
+            _NUM,
+            _closed(
+                1e-3,
+                1e5,
+                "a density is positive (air for a dry flow): from a rarefied gas to above the "
+                "densest liquid (mercury, 13 600 kg/m^3)",
+                "kg/m^3",
+            ),
+        ),
+        "fluid_viscosity": (
+            _NUM,
+            _closed(
+                1e-7,
+                1e4,
+                "a viscosity is positive: from a negligible gas (1e-7) to a stiff mud or pitch "
+                "(1e4); beyond that the fluid, not the grains, carries the stress",
+                "Pa s",
+            ),
+        ),
+        "particle_diameter": (
+            _NUM,
+            _closed(1e-7, 10.0, "a particle has a size: from colloids to boulders", "m"),
+        ),
         "solid_fraction": (_NUM, None),  # checked against random_close_packing below
-        "friction_angle": (_NUM, _between(0, 90, "Coulomb friction angle of a granular material")),
+        "friction_angle": (
+            _NUM,
+            _closed(
+                1.0,
+                85.0,
+                "Coulomb friction angle of a granular material (k = tan(angle) from 0.017 to "
+                "11.4; real materials lie between about 15 and 50 deg)",
+                "deg",
+            ),
+        ),
         "random_close_packing": (
             _NUM,
-            _between(0, 0.7405, "at most the densest sphere packing", hi_open=False),
+            _closed(0.3, 0.7405, "a random packing: loose irregular grains to the densest spheres"),
         ),
-        "percolation_threshold": (_NUM, _between(0, 0.7405, "a packing fraction")),
+        "percolation_threshold": (
+            _NUM,
+            _between(0.1, 0.7405, "a packing fraction of a contact network", lo_open=False),
+        ),
     },
     "model": {
-        "A": (_NUM, _positive("dissipation constant of eqs 29-31")),
-        "C": (_NUM, _positive("normal-stress constant of eq 32")),
-        "friction_coefficient": (_NUM, _positive("Coulomb friction coefficient k")),
+        "A": (_NUM, _closed(0.01, 100.0, "dissipation constant of eqs 29-31, O(1)")),
+        "C": (_NUM, _closed(1e-4, 1e6, "normal-stress constant of eq 32")),
+        "friction_coefficient": (
+            _NUM,
+            _closed(0.01, 100.0, "Coulomb friction coefficient k, O(0.1 ... 1) for grains"),
+        ),
         "closure": (str, _choice(CLOSURES)),
-        "mu_s": (_NUM, _positive("static friction coefficient of mu(I)")),
-        "mu_2": (_NUM, _positive("limiting friction coefficient of mu(I)")),
-        "I_0": (_NUM, _positive("inertial-number constant of mu(I)")),
+        "mu_s": (_NUM, _closed(0.01, 10.0, "static friction coefficient of mu(I)")),
+        "mu_2": (_NUM, _closed(0.01, 10.0, "limiting friction coefficient of mu(I)")),
+        "I_0": (_NUM, _closed(1e-3, 10.0, "inertial-number constant of mu(I), O(0.3)")),
     },
     "channel": {
-        "slope": (_NUM, _between(0, 90, "an incline's angle to the horizontal")),
-        "depth": (_NUM, _positive("a flowing layer has a depth")),
-        "gravity": (_NUM, _positive("gravity pulls the flow down the slope")),
+        "slope": (_NUM, _between(0, 90, "an incline's angle to the horizontal", unit="deg")),
+        "depth": (
+            _NUM,
+            _closed(
+                1e-5,
+                1e3,
+                "a flowing layer has a depth: from a film of fine powder to the deepest debris "
+                "flows",
+                "m",
+            ),
+        ),
+        "gravity": (
+            _NUM,
+            _closed(
+                0.1,
+                100.0,
+                "gravity pulls the flow down the slope: from small moons to well beyond a "
+                "centrifuge-free planet (scaled units use g = 1)",
+                "m/s^2",
+            ),
+        ),
     },
     "boundary_layer": {
-        "restitution": (_NUM, _between(0, 1, "coefficient of restitution", hi_open=False)),
+        "restitution": (
+            _NUM,
+            _between(0.05, 1, "coefficient of restitution", lo_open=False, hi_open=False),
+        ),
         "wall_restitution": (
             _NUM,
             _between(
-                0,
+                0.05,
                 1,
                 "coefficient of restitution; the layer's "
                 "energy sink f5 ~ 1 - e_w^2 (A7, A11) vanishes at 1",
+                lo_open=False,
             ),
         ),
         "radial_distribution": (str, _choice(RADIAL_DISTRIBUTIONS)),
@@ -269,18 +356,48 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
     "solver": {
         "linearization": (str, _choice(LINEARIZATIONS)),
         "unidirectional": (bool, None),
-        "relaxation": (_NUM, _between(0, 1, "under-relaxation factor", hi_open=False)),
-        "regularization": (_NUM, _between(0, 1, "shear-rate floor relative to the bed shear rate")),
+        "relaxation": (
+            _NUM,
+            _closed(
+                1e-8,
+                1.0,
+                "under-relaxation factor; below 1e-8 an iteration moves U by less than the "
+                "round-off of the converged field",
+            ),
+        ),
+        "regularization": (
+            _NUM,
+            _closed(
+                1e-12,
+                0.5,
+                "shear-rate floor relative to the bed shear rate; above 0.5 the floor, not the "
+                "flow, sets the viscosity",
+            ),
+        ),
         "viscosity_cap": (
             _NUM,
-            _between(
-                1, 1e12, "viscosity cap relative to the theory's bed viscosity", lo_open=False
-            ),
+            _closed(1, 1e12, "viscosity cap relative to the theory's bed viscosity"),
         ),
         "initial": (str, _choice(INITIAL_FIELDS)),
         "max_iterations": (int, _between(1, 10_000_000, "SIMPLE iterations", lo_open=False)),
-        "tolerance": (_NUM, _between(0, 1, "residual target")),
-        "discharge_tolerance": (_NUM, _between(0, 1, "relative discharge change")),
+        "tolerance": (
+            _NUM,
+            _between(
+                1e-15,
+                1,
+                "residual target; below 1e-15 it is under double-precision round-off",
+                lo_open=False,
+            ),
+        ),
+        "discharge_tolerance": (
+            _NUM,
+            _between(
+                1e-15,
+                1,
+                "relative discharge change; below 1e-15 it is under double-precision round-off",
+                lo_open=False,
+            ),
+        ),
         "discharge_checks": (
             int,
             _between(1, 1000, "consecutive steady iterations", lo_open=False, hi_open=False),
@@ -309,7 +426,12 @@ def _fmt(v: Any) -> str:
 
 
 def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
-    """Validate a scene mapping (as read from TOML) into a :class:`Scene`."""
+    """Validate a scene mapping (as read from TOML) into a :class:`Scene`.
+
+    ``source`` (a file name, or a label) is stored escaped to printable text (see
+    :func:`printable`), so it can go into files and messages as one line.
+    """
+    source = printable(source)
     problems: list[str] = []
     warnings: list[str] = []
     defaults: list[tuple[str, Any]] = []
@@ -403,6 +525,9 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
         source=source,
         defaults_used=tuple(defaults),
     )
+    problems.extend(derived_problems(scene))
+    if problems:
+        raise SceneError(source, problems)
     warnings.extend(_soft_warnings(scene))
     return Scene(**{**scene.__dict__, "warnings": tuple(warnings)})
 
@@ -429,8 +554,8 @@ def _check_physics(
             "[material] solid_fraction",
             mat.solid_fraction,
             f"(0, {mat.random_close_packing:g})",
-            f"at or above random close packing phi_m = {mat.random_close_packing:g} the "
-            "particles are jammed and cannot shear"
+            f"at or above random close packing phi_m = {mat.random_close_packing:g} "
+            "([material] random_close_packing) the particles are jammed and cannot shear"
             if mat.solid_fraction > 0
             else "a suspension holds particles",
         )
@@ -440,6 +565,15 @@ def _check_physics(
             model.mu_2,
             f"> mu_s = {model.mu_s:g}",
             "mu(I) rises from mu_s at I = 0 to mu_2 at large I",
+        )
+    if chan.depth < MIN_DEPTH_DIAMETERS * mat.particle_diameter:
+        bad(
+            "[channel] depth",
+            chan.depth,
+            f">= {MIN_DEPTH_DIAMETERS:g} x [material] particle_diameter = "
+            f"{MIN_DEPTH_DIAMETERS * mat.particle_diameter:g} m",
+            "a flow thinner than half a particle has no velocity profile across its depth "
+            "(below 10 diameters it is already a thin, collisional flow: see the warning)",
         )
     if problems:
         return
@@ -466,16 +600,23 @@ def _check_physics(
                     f"{chan.slope:g} deg is at or above theta_2 = {hi:.4g} deg: mu(I) cannot "
                     "balance the driving stress, the flow accelerates"
                 )
+        drivers = (
+            "[model] mu_s, mu_2"
+            if mu_i
+            else "[model] friction_coefficient (or [material] friction_angle), A, C"
+        )
         bad(
             "[channel] slope",
             chan.slope,
             f"({lo:.4g}, {hi:.4g}{')' if mu_i else ']'} deg ({label})",
-            why,
+            f"{why}; the window follows from {drivers} and [material] particle_density, "
+            "fluid_density, solid_fraction",
         )
 
 
 def k_of(mat: Material, model: Model) -> float:
-    """Friction coefficient k [-]."""
+    """Friction coefficient k [-]: ``model.friction_coefficient`` if given, else
+    tan(friction_angle). The one implementation; :attr:`Scene.friction_coefficient` calls it."""
     if model.friction_coefficient is not None:
         return model.friction_coefficient
     return math.tan(math.radians(mat.friction_angle))
@@ -531,6 +672,19 @@ def _soft_warnings(scene: Scene) -> list[str]:
             f"[material] fluid_viscosity = {m.fluid_viscosity:g} Pa s: the interstitial viscous "
             f"stress, which eq (31) neglects, lowers the discharge by about {100 * deficit:.2g} % "
             "(1.198 delta/h, delta = sqrt(mu R/(B rho V))); OpenFOAM keeps it"
+            + (
+                f"; above {100 * VISCOUS_DEFICIT_ERROR:g} % eq (31) does not describe the "
+                "flow and a run is refused"
+                if deficit > VISCOUS_DEFICIT_ERROR
+                else ""
+            )
+        )
+    if scene.mesh.cells > MESH_WARNING_CELLS:
+        out.append(
+            f"[mesh] cells = {scene.mesh.cells} is far beyond what the 1-D column needs "
+            f"(more than {MESH_WARNING_CELLS}): the default cells = {Mesh().cells} already "
+            "brings the discretisation error below 1e-6 (docs/benchmarks.md); suggested "
+            f"cells = {Mesh().cells}"
         )
     sol = scene.solver
     if sol.linearization == "newton" and sol.relaxation < 1.0:
@@ -543,6 +697,7 @@ def _soft_warnings(scene: Scene) -> list[str]:
 
 
 VISCOUS_DEFICIT_WARNING = 5e-3  # warn above a 0.5 % discharge deficit from the fluid viscosity
+MESH_WARNING_CELLS = 20000  # warn above: 30x the default mesh, whose error is already < 1e-6
 
 
 def viscous_discharge_deficit(scene: Scene) -> float:
@@ -562,23 +717,245 @@ def viscous_discharge_deficit(scene: Scene) -> float:
     return 1.198 * delta / c.depth
 
 
-def load_scene(path: str | Path) -> Scene:
-    """Read and validate a scene TOML file."""
-    p = Path(path)
+def check_runnable(scene: Scene) -> None:
+    """Raise :class:`SceneError` if :func:`run_problems` finds any: call before a run starts."""
+    problems = run_problems(scene)
+    if problems:
+        raise SceneError(scene.source, problems)
+
+
+# --- derived numbers --------------------------------------------------------------------------
+
+#: magnitudes every derived number must lie within: OpenFOAM reads dictionaries as doubles, and
+#: a product or quotient of two such numbers must stay a normal double (about 1e-308 ... 1e308)
+DERIVED_MIN = 1e-200
+DERIVED_MAX = 1e200
+
+_DENSITIES = ("[material] particle_density", "fluid_density", "solid_fraction")
+_SLOPE = ("[channel] slope", "gravity")
+_FRICTION = ("[model] friction_coefficient (or [material] friction_angle)",)
+
+
+def _derived_values(scene: Scene) -> list[tuple[str, str, float, tuple[str, ...]]]:
+    """(name, unit, value, input keys that drive it) of every number the case or theory uses.
+
+    Computed with the theory's own functions; a value that cannot be computed is NaN.
+    """
+    from fricoll.core.mu_i import bagnold_flow
+    from fricoll.core.numerics import discharge_tolerance, residual_tolerance, shear_rate_floor
+    from fricoll.core.reference import graded_faces, reference
+
+    m, c, mod, s, mesh = scene.material, scene.channel, scene.model, scene.solver, scene.mesh
+    mu_i = mod.closure == "mu-i"
+    law = ("[model] mu_s", "mu_2", "I_0") if mu_i else ("[model] A", "C", *_FRICTION)
+    flow = (*_DENSITIES, *_SLOPE, "[material] particle_diameter", *law)
+    bed = (*flow, "[channel] depth")
+    out: list[tuple[str, str, float, tuple[str, ...]]] = []
+
+    def add(name: str, unit: str, fn: Any, keys: tuple[str, ...]) -> None:
+        try:
+            value = float(fn())
+        except (ArithmeticError, ValueError):
+            value = math.nan
+        out.append((name, unit, value, keys))
+
+    with np.errstate(all="ignore"), warnings_module.catch_warnings():
+        warnings_module.simplefilter("ignore")
+        add("mixture density rho", "kg/m^3", lambda: m.mixture_density, _DENSITIES)
+        add("buoyant density rho'", "kg/m^3", lambda: m.buoyant_density, _DENSITIES)
+        add(
+            "rho'/rho",
+            "-",
+            lambda: m.buoyant_density / m.mixture_density,
+            _DENSITIES,
+        )
+        add(
+            "fluid kinematic viscosity mu/rho",
+            "m^2/s",
+            lambda: m.fluid_viscosity / m.mixture_density,
+            ("[material] fluid_viscosity", *_DENSITIES),
+        )
+        add(
+            "downslope gravity g sin(theta)", "m/s^2", lambda: c.gravity * math.sin(c.theta), _SLOPE
+        )
+        add("friction coefficient k", "-", lambda: k_of(m, mod), _FRICTION)
+        add("collisional coefficient 1/A^2", "-", lambda: 1.0 / mod.A**2, ("[model] A",))
+        if mu_i:
+            b = bagnold_flow(scene)
+            add("inertial number I", "-", lambda: b.inertial_number, (*law, *_DENSITIES, *_SLOPE))
+            add("Bagnold coefficient c", "1/(m^0.5 s)", lambda: b.c, flow)
+        else:
+            v = th.velocity_scale(
+                mod.A,
+                m.radius,
+                c.gravity,
+                c.theta,
+                k_of(m, mod),
+                m.buoyant_density / m.mixture_density,
+            )
+            add("velocity scale V", "m/s", lambda: v, flow)
+        try:
+            ref = reference(scene)
+        except (ArithmeticError, ValueError):
+            ref = None
+        if ref is None:
+            add("discharge q", "m^2/s", lambda: math.nan, bed)
+            return out
+        add("discharge q", "m^2/s", lambda: ref.discharge, bed)
+        add(
+            "bed shear stress",
+            "Pa",
+            lambda: ref.bed_shear_stress,
+            (*_DENSITIES, *_SLOPE, "[channel] depth"),
+        )
+        add("bed shear rate", "1/s", lambda: ref.bed_shear_rate, bed)
+        add("bed viscosity tau/(rho gammadot)", "m^2/s", lambda: ref.bed_viscosity, bed)
+        add(
+            "viscosity cap x bed viscosity",
+            "m^2/s",
+            lambda: s.viscosity_cap * ref.bed_viscosity,
+            (*bed, "[solver] viscosity_cap"),
+        )
+        add(
+            "shear-rate floor",
+            "1/s",
+            lambda: shear_rate_floor(scene, ref),
+            (*bed, "[solver] regularization"),
+        )
+        add(
+            "discharge tolerance",
+            "-",
+            lambda: discharge_tolerance(scene),
+            ("[solver] discharge_tolerance", "[channel] slope", *law),
+        )
+        add(
+            "residual tolerance",
+            "-",
+            lambda: residual_tolerance(scene),
+            ("[solver] tolerance", "[channel] slope", *law),
+        )
+
+        def bed_cell() -> float:
+            faces = graded_faces(c.depth, mesh.cells, mesh.grading)
+            return float(np.min(np.diff(faces)))
+
+        add("smallest cell height", "m", bed_cell, ("[channel] depth", "[mesh] cells", "grading"))
+    return out
+
+
+def derived_problems(scene: Scene) -> list[str]:
+    """A problem line for every derived number that is not finite and within
+    DERIVED_MIN ... DERIVED_MAX in magnitude (0 counts as out of range: all must be positive)."""
+    problems = []
+    for name, unit, value, keys in _derived_values(scene):
+        if math.isfinite(value) and DERIVED_MIN <= abs(value) <= DERIVED_MAX:
+            continue
+        problems.append(
+            f"{scene.source}: derived {name} = {value:.4g} {unit}: allowed "
+            f"{DERIVED_MIN:g} ... {DERIVED_MAX:g} in magnitude (OpenFOAM reads it as a double "
+            f"and needs it positive; it follows from {', '.join(keys)}: move one of them "
+            "towards its usual value)"
+        )
+    return problems
+
+
+#: above this estimated fluid-viscosity discharge deficit eq (31) no longer describes the flow
+VISCOUS_DEFICIT_ERROR = 0.5
+
+
+def run_problems(scene: Scene) -> list[str]:
+    """Problems that make an OpenFOAM run of a valid scene meaningless (empty if none).
+
+    The analytic theory of such a scene is still computed (``fricoll theory`` warns), but a run
+    validated against eq (31) would compare two different flows: see docs/scenes.md.
+    """
+    deficit = viscous_discharge_deficit(scene)
+    if not deficit > VISCOUS_DEFICIT_ERROR:
+        return []
+    m = scene.material
+    return [
+        f"{scene.source}: [material] fluid_viscosity = {_fmt(m.fluid_viscosity)}: allowed a value "
+        f"with an estimated viscous discharge deficit <= {100 * VISCOUS_DEFICIT_ERROR:g} % "
+        f"(here about {100 * deficit:.3g} %: the interstitial fluid, which eq (31) neglects, "
+        "carries the stress over much of the depth, so eq (31) does not describe the flow; "
+        "the deficit 1.198 delta/h, delta = sqrt(mu R/(B rho V)), grows with fluid_viscosity "
+        "and particle_diameter, falls with [channel] depth, and follows [channel] slope, "
+        "gravity, [model] A, friction_coefficient (or friction_angle) and [material] "
+        "particle_density, fluid_density, solid_fraction through rho and V)"
+    ]
+
+
+MAX_SCENE_BYTES = 1 << 20  #: a scene file is at most 1 MiB (a real one is under 2 kB)
+
+
+def printable(text: str) -> str:
+    """``text`` if printable, else with every unprintable character escaped as ``repr`` does
+    (``\\n``, ``\\x1b``, ...), so it fits on one line of a file or message."""
+    if text.isprintable():
+        return text
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in text)
+
+
+def _read_scene_file(p: Path, shown: str) -> str:
+    """The text of a regular file of at most MAX_SCENE_BYTES, without blocking on FIFOs."""
+
+    def fail(why: str) -> SceneError:
+        return SceneError(shown, [f"{shown}: cannot read the file ({why})"])
+
+    kinds = {
+        stat.S_IFDIR: "a directory",
+        stat.S_IFIFO: "a FIFO",
+        stat.S_IFCHR: "a character device",
+        stat.S_IFBLK: "a block device",
+        stat.S_IFSOCK: "a socket",
+    }
+
+    def check(st: os.stat_result) -> None:
+        if not stat.S_ISREG(st.st_mode):
+            kind = kinds.get(stat.S_IFMT(st.st_mode), "not a regular file")
+            raise fail(f"{kind}: a scene must be a regular file")
+        if st.st_size > MAX_SCENE_BYTES:
+            raise fail(f"{st.st_size} bytes: a scene file is at most {MAX_SCENE_BYTES} bytes")
+
     try:
-        text = p.read_text(encoding="utf-8")
+        check(os.stat(p))  # before opening: opening a device or FIFO can block or act
+        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | getattr(os, "O_CLOEXEC", 0))
     except OSError as exc:
-        raise SceneError(str(p), [f"{p}: cannot read the file ({exc.strerror})"]) from None
+        raise fail(exc.strerror or str(exc)) from None
+    try:
+        check(os.fstat(fd))  # the file opened is the file checked
+        chunks: list[bytes] = []
+        size = 0
+        while size <= MAX_SCENE_BYTES:
+            chunk = os.read(fd, MAX_SCENE_BYTES + 1 - size)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as exc:
+        raise fail(exc.strerror or str(exc)) from None
+    finally:
+        os.close(fd)
+    if size > MAX_SCENE_BYTES:
+        raise fail(f"more than {MAX_SCENE_BYTES} bytes: a scene file is at most that")
+    try:
+        return b"".join(chunks).decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise SceneError(
-            str(p),
-            [f"{p}: cannot read the file (not UTF-8 text: {exc.reason} at byte {exc.start})"],
-        ) from None
+        raise fail(f"not UTF-8 text: {exc.reason} at byte {exc.start}") from None
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate a scene TOML file (a regular file of at most 1 MiB)."""
+    p = Path(path)
+    shown = printable(str(p))
+    text = _read_scene_file(p, shown)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise SceneError(str(p), [f"{p}: not valid TOML: {exc}"]) from None
-    return parse_scene(data, source=str(p))
+        raise SceneError(shown, [f"{shown}: not valid TOML: {printable(str(exc))}"]) from None
+    except RecursionError:  # deeply nested arrays or inline tables
+        raise SceneError(shown, [f"{shown}: not valid TOML: nested too deeply"]) from None
+    return parse_scene(data, source=shown)
 
 
 def default_scene_text() -> str:
@@ -597,7 +974,7 @@ def scene_to_toml(scene: Scene) -> str:
     """TOML text with every resolved key, so a case can say what made it."""
     d = scene.to_dict()
     lines = [
-        f"# fricoll scene, every default resolved (source: {scene.source})",
+        f"# fricoll scene, every default resolved (source: {printable(scene.source)})",
         f"name = {_toml_value(d['name'])}",
     ]
     for table in TABLES:
