@@ -17,8 +17,10 @@ from fricoll.foam.environment import FoamEnvironment, find_openfoam
 @pytest.fixture(scope="session")
 def foam() -> FoamEnvironment:
     try:
-        return find_openfoam()
+        env = find_openfoam()
     except OpenFOAMNotFound as exc:
         if os.environ.get("FRICOLL_REQUIRE_OPENFOAM") == "1" or os.environ.get("CI") == "true":
             pytest.fail(f"OpenFOAM is required here: {exc}")
         pytest.skip(str(exc))
+    env.clean_stale_work()  # work folders left by killed runs (their process is gone)
+    return env
