@@ -7,6 +7,7 @@ start fast), and pyplot is not used: a :class:`matplotlib.figure.Figure` on a
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -33,6 +34,18 @@ def save(fig: Figure, path: Path, dpi: int = DPI) -> Path:
     path = Path(path)
     fig.savefig(path, dpi=dpi)
     return path
+
+
+def readable_log_ticks(axis: Any, lo: float, hi: float) -> None:
+    """Tick labels of a log ``axis`` spanning [lo, hi] that never overlap: over fewer than two
+    decades, majors at 1, 2 and 5 per decade in plain numbers; minor ticks never labelled."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    lo, hi = sorted((abs(lo), abs(hi)))
+    if lo > 0 and math.log10(hi / lo) < 2:
+        axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())
 
 
 _OFFSETS = ((4, 4), (4, -11), (-4, 4), (-4, -11), (4, 14), (4, -21), (-4, 14), (-4, -21))
