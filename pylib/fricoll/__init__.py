@@ -9,11 +9,11 @@ from __future__ import annotations
 from typing import Any
 
 __version__ = "0.1.0"
-__all__ = ["Result", "__version__", "load_scene", "run"]
+__all__ = ["Result", "__version__", "example_scenes", "load_scene", "run"]
 
 
 def __getattr__(name: str) -> Any:
-    if name in ("load_scene", "run", "Result"):
+    if name in ("load_scene", "run", "Result", "example_scenes"):
         from fricoll import api
 
         return getattr(api, name)

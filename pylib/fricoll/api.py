@@ -17,7 +17,6 @@ in a work folder of the solver account when fricoll runs as root.
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import time
 from collections.abc import Callable, Mapping
@@ -31,17 +30,29 @@ from fricoll.base.results_dir import ResultsDir, results_owner
 from fricoll.core import scene as _scene
 from fricoll.core.scene import Scene
 
-__all__ = ["Result", "load_scene", "run", "run_scene"]
+__all__ = ["Result", "example_scenes", "load_scene", "run", "run_scene"]
 
 
 def load_scene(source: str | Path | Mapping[str, Any] | Scene) -> Scene:
-    """A validated scene from a TOML file (``str`` or ``Path``), a mapping of TOML tables, or
-    a scene (returned as it is). Raises :class:`~fricoll.base.errors.SceneError`."""
+    """A validated scene from a TOML file (``str`` or ``Path``), the name of a shipped example
+    (``"dry-sand-chute"``: :func:`example_scenes`), a mapping of TOML tables, or a scene
+    (returned as it is). Raises :class:`~fricoll.base.errors.SceneError`."""
     if isinstance(source, Scene):
         return source
     if isinstance(source, Mapping):
         return _scene.parse_scene(dict(source), source="<dict>")
-    return _scene.load_scene(Path(source))
+    path = Path(source)
+    examples = example_scenes()
+    if not path.exists() and isinstance(source, str) and source in examples:
+        path = examples[source]
+    return _scene.load_scene(path)
+
+
+def example_scenes() -> dict[str, Path]:
+    """The example scenes shipped with fricoll, by name."""
+    from fricoll.base.resources import example_scenes as shipped
+
+    return shipped()
 
 
 @dataclass(frozen=True)
@@ -169,9 +180,14 @@ def _keep_failure(results: ResultsDir, env: Any, case: Path, in_place: bool, exc
 
 
 def _png(draw: Callable[..., Any], profile: Any, scene: Scene) -> bytes:
-    buf = io.BytesIO()
-    draw(profile, scene, buf)
-    return buf.getvalue()
+    """The PNG that ``draw(profile, scene, path)`` makes, drawn in a private temporary folder
+    (the results folder gets it through :meth:`ResultsDir.write`, never by path)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="fricoll-png-") as tmp:
+        path = Path(tmp) / "figure.png"
+        draw(profile, scene, path)
+        return path.read_bytes()
 
 
 def run_scene(
