@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import csv
+import importlib
 import json
 import math
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -15,6 +19,8 @@ from fricoll.cli.main import main
 from fricoll.core.scene import Mesh, Solver, default_scene, scene_to_toml
 from strategies import PROFILE_COLUMNS
 
+# the module (fricoll.cli re-exports main(), which hides the submodule's attribute)
+cli_main = importlib.import_module("fricoll.cli.main")
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "scenes"
 FRICOLL = Path(sys.executable).with_name("fricoll")
@@ -173,7 +179,12 @@ def test_warnings_go_to_stderr(capsys: pytest.CaptureFixture[str], tmp_path: Pat
         (None, ["cannot read the file", "No such file"]),
         ("[material", ["not valid TOML"]),
         ("slope = 5.0", ["[channel] slope = 5.0", "immature sliding flow", "15.3", "50.68"]),
-        ("depth = -1.0", ["[channel] depth = -1.0", "allowed > 0"]),
+        ("depth = -1.0", ["[channel] depth = -1.0", "allowed [1e-05, 1000] m"]),
+        ("fluid_viscosity = 1e31", ["fluid_viscosity = 1e+31", "allowed [1e-07, 10000] Pa s"]),
+        ("particle_diameter = 1e-300", ["particle_diameter = 1e-300", "[1e-07, 10] m"]),
+        ("gravity = 1e-300", ["[channel] gravity = 1e-300", "[0.1, 100] m/s^2"]),
+        ("I_0 = 1e300", ["[model] I_0 = 1e+300", "[0.001, 10]"]),
+        ("relaxation = 1e-301", ["[solver] relaxation = 1e-301", "[1e-08, 1]"]),
         ("particle_density = 900.0", ["particle_density = 900.0", "as light as the fluid"]),
         ("solid_fraction = 0.7", ["solid_fraction = 0.7", "random close packing"]),
         ("wall_restitution = 1.0", ["wall_restitution = 1.0", "1 - e_w^2"]),
@@ -221,14 +232,26 @@ def test_unwritable_profile_path(capsys: pytest.CaptureFixture[str], tmp_path: P
 def test_composite_for_a_flow_thinner_than_the_layer(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
-    # delta = 4.15e-4 m for the glass beads; a 3e-4 m flow is a valid (warned) scene
-    thin = write_scene(tmp_path / "film.toml", depth=3e-4)
+    # delta/D grows like A^(2/3): with A = 100, C = 1e-4, k = 0.5 at 31 deg the collisional
+    # layer is 13.1 mm thick, so an 8 mm flow (2.7 particle diameters) is thinner than it
+    text = scene_to_toml(default_scene())
+    for old, new in (
+        ("A = 1.0", "A = 100.0"),
+        ("C = 0.5", "C = 0.0001\nfriction_coefficient = 0.5"),
+        ("slope = 25.0", "slope = 31.0"),
+        ("depth = 0.1", "depth = 0.008"),
+    ):
+        assert f"\n{old}\n" in text
+        text = text.replace(f"\n{old}\n", f"\n{new}\n")
+    thin = tmp_path / "film.toml"
+    thin.write_text(text)
     rc, out, err = call(capsys, "theory", str(thin))
     assert rc == 0
     layer = json.loads(out)["boundary_layer"]
     assert "not larger than the collisional layer" in layer["error"]
+    assert math.isclose(layer["thickness_m"], 0.0131, rel_tol=0.01)
     rc, out, err = call(capsys, "theory", str(thin), "--composite", str(tmp_path / "c.csv"))
-    assert rc == 1 and "fricoll: error: depth h = 0.0003 m" in err and "Traceback" not in err
+    assert rc == 1 and "fricoll: error: depth h = 0.008 m" in err and "Traceback" not in err
 
 
 def test_mu_i_scene_summary(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
@@ -248,3 +271,134 @@ def test_mu_i_scene_summary(capsys: pytest.CaptureFixture[str], tmp_path: Path) 
     # 14 deg is below theta1 = 15.3 deg of the frictional-collisional law: V is NaN -> null
     assert s["regime"] == "immature sliding flow"
     assert s["discharge_m2_s"] is None
+
+
+# --- exits: signals, closed pipes, internal errors --------------------------------------------
+def test_closed_pipe_exits_141_quietly() -> None:
+    """The reader closes the pipe before fricoll writes: EPIPE, exit 128 + SIGPIPE, no message."""
+    exe = [str(FRICOLL)] if FRICOLL.exists() else [sys.executable, "-m", "fricoll.cli"]
+    proc = subprocess.Popen(
+        [*exe, "theory"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # before the interpreter has even imported fricoll
+    err = proc.stderr.read()
+    assert proc.wait(timeout=120) == 141
+    assert err == b""
+
+
+def test_theory_into_head_ends_quietly(tmp_path: Path) -> None:
+    exe = str(FRICOLL) if FRICOLL.exists() else f"{sys.executable} -m fricoll.cli"
+    errfile = tmp_path / "stderr"
+    res = subprocess.run(
+        ["bash", "-c", f'{exe} theory 2>"{errfile}" | head -1; echo "status=${{PIPESTATUS[0]}}"'],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    first, status = res.stdout.splitlines()
+    assert first == "{"
+    # 141 when head closed the pipe before fricoll's last write; 0 when it all fit the pipe
+    assert status in ("status=141", "status=0")
+    assert errfile.read_text() == ""
+
+
+def _blocking_command(ready: list[str], cleaned: list[str], signum: int) -> object:
+    def cmd(args: object) -> int:
+        try:
+            ready.append("ready")
+            os.kill(os.getpid(), signum)
+            time.sleep(30)  # the handler raises before this returns (else rc would be 0)
+            return 0
+        finally:
+            cleaned.append("cleanup ran")  # what a run does to keep its case
+
+    return cmd
+
+
+@pytest.mark.parametrize(
+    ("signum", "name"), [(signal.SIGTERM, "SIGTERM"), (signal.SIGHUP, "SIGHUP")]
+)
+def test_signal_is_handled_like_ctrl_c(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, signum: int, name: str
+) -> None:
+    before = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGHUP)}
+    ready: list[str] = []
+    cleaned: list[str] = []
+    monkeypatch.setattr(cli_main, "cmd_theory", _blocking_command(ready, cleaned, signum))
+    rc, out, err = call(capsys, "theory")
+    assert ready == ["ready"] and cleaned == ["cleanup ran"]
+    assert rc == 128 + signum
+    assert err == f"fricoll: interrupted by {name}\n" and out == ""
+    assert {s: signal.getsignal(s) for s in before} == before  # handlers restored
+
+
+def test_keyboard_interrupt_exits_130(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def cmd(args: object) -> int:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli_main, "cmd_theory", cmd)
+    rc, out, err = call(capsys, "theory")
+    assert rc == 130 and err == "fricoll: interrupted\n" and out == ""
+
+
+def test_sigterm_to_a_real_process() -> None:
+    code = (
+        "import sys, time\n"
+        "import importlib\n"
+        "m = importlib.import_module('fricoll.cli.main')\n"
+        "def cmd(args):\n"
+        "    print('ready', flush=True)\n"
+        "    try:\n"
+        "        time.sleep(60)\n"
+        "    finally:\n"
+        "        print('cleanup', flush=True)\n"
+        "m.cmd_theory = cmd\n"
+        "sys.exit(m.main(['theory']))\n"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    assert proc.stdout is not None
+    assert proc.stdout.readline() == "ready\n"
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143
+    assert out == "cleanup\n" and err == "fricoll: interrupted by SIGTERM\n"
+
+
+@pytest.mark.parametrize("debug", [False, True])
+def test_internal_error_is_one_line_and_exit_70(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, debug: bool
+) -> None:
+    def cmd(args: object) -> int:
+        return {}["no such key"]  # a bug: KeyError
+
+    monkeypatch.setattr(cli_main, "cmd_theory", cmd)
+    if debug:
+        monkeypatch.setenv("FRICOLL_DEBUG", "1")
+    else:
+        monkeypatch.delenv("FRICOLL_DEBUG", raising=False)
+    rc, out, err = call(capsys, "theory")
+    assert rc == 70 and out == ""
+    assert err.startswith("fricoll: internal error: KeyError: 'no such key'\n")
+    if debug:
+        assert "Traceback (most recent call last)" in err and "in cmd" in err
+    else:
+        assert "Traceback" not in err and "please report it" in err and "FRICOLL_DEBUG=1" in err
+
+
+@pytest.mark.parametrize("kind", ["fifo", "device"])
+def test_special_files_are_refused_at_once(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, kind: str
+) -> None:
+    path = tmp_path / "scene.toml"
+    if kind == "fifo":
+        os.mkfifo(path)
+    else:
+        path = Path("/dev/zero")
+    rc, out, err = call(capsys, "theory", str(path))
+    assert rc == 2 and out == "" and "a scene must be a regular file" in err

@@ -2,19 +2,26 @@
 
 Heavy libraries (matplotlib, pyvista, PyFoam) are imported inside the commands that use them, so
 ``fricoll --help`` answers at once. Errors meant for the user are printed without a traceback and
-give exit status 2 (bad input) or 1 (failed run).
+give exit status 2 (bad input) or 1 (failed run); anything else is reported in one line as an
+internal error (70). SIGTERM and SIGHUP stop a command like Ctrl-C (exit 128 + signal number),
+a closed output pipe ends it quietly (141).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
+import signal
 import sys
+import traceback
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 from fricoll import __version__
-from fricoll.base.errors import FricollError, SceneError
+from fricoll.base.errors import FricollError, Interrupted, SceneError
 from fricoll.base.jsonout import json_safe
 from fricoll.core.scene import Scene, default_scene, load_scene
 
@@ -89,25 +96,111 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+EXIT_INTERNAL = 70  #: EX_SOFTWARE (sysexits.h): a bug in fricoll, not in the input
+EXIT_BROKEN_PIPE = 128 + signal.SIGPIPE  #: 141, as a shell reports a process killed by SIGPIPE
+HANDLED_SIGNALS = (signal.SIGTERM, signal.SIGHUP)  #: handled like Ctrl-C (SIGINT)
+
+
+def _say(text: str) -> None:
+    """Print to stderr, never raising (stderr itself may be a closed pipe)."""
+    with contextlib.suppress(OSError, ValueError):
+        print(text, file=sys.stderr, flush=True)
+
+
+def _raise_interrupted(signum: int, frame: FrameType | None) -> None:
+    # once per main(): later signals while the cleanup of the first runs are ignored, so that
+    # cleanup (keeping the case and its log) is not itself interrupted
+    for sig in HANDLED_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
+    raise Interrupted(signum)
+
+
+def _install_signal_handlers() -> dict[int, Any]:
+    """SIGTERM and SIGHUP raise Interrupted; returns the previous handlers to restore."""
+    previous: dict[int, Any] = {}
+    for sig in HANDLED_SIGNALS:
+        with contextlib.suppress(ValueError, OSError):  # not the main thread: leave them
+            previous[sig] = signal.signal(sig, _raise_interrupted)
+    return previous
+
+
+def _restore_signal_handlers(previous: dict[int, Any]) -> None:
+    for sig, handler in previous.items():
+        with contextlib.suppress(ValueError, OSError):
+            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+
+
+def _silence_stdout() -> None:
+    """After a broken pipe: point stdout at /dev/null so the interpreter's final flush is
+    quiet (the recipe of the Python docs, "Note on SIGPIPE")."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # e.g. a captured stdout without a file
+        pass
+
+
+def _signal_name(signum: int) -> str:
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; returns the exit status (0 ok, 1 failed run, 2 bad input, 70 internal
+    error, 128 + n stopped by signal n: 130 Ctrl-C, 143 SIGTERM, 129 SIGHUP, 141 closed pipe).
+
+    No traceback is shown unless FRICOLL_DEBUG=1. The signal handlers installed here are
+    restored before it returns.
+    """
+    previous = _install_signal_handlers()
+    try:
+        return _main(argv)
+    except BrokenPipeError:  # stdout closed by the reader (``fricoll theory | head -1``)
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+    except Interrupted as exc:
+        _say(f"fricoll: interrupted by {_signal_name(exc.signum)}")
+        return 128 + exc.signum
+    except KeyboardInterrupt:
+        _say("fricoll: interrupted")
+        return 128 + signal.SIGINT
+    finally:
+        _restore_signal_handlers(previous)
+
+
+def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return int(args.func(args))
+        status = int(args.func(args))
+        sys.stdout.flush()  # a closed pipe shows here, inside the handlers below
+        return status
     except SceneError as exc:
-        print(f"fricoll: error: {exc}", file=sys.stderr)
+        _say(f"fricoll: error: {exc}")
         return 2
     except FricollError as exc:
-        print(f"fricoll: error: {exc}", file=sys.stderr)
+        _say(f"fricoll: error: {exc}")
         return 1
-    except KeyboardInterrupt:
-        print("fricoll: interrupted", file=sys.stderr)
-        return 130
+    except (KeyboardInterrupt, BrokenPipeError):
+        raise
     except ValueError as exc:
-        print(f"fricoll: error: {exc}", file=sys.stderr)
+        _say(f"fricoll: error: {exc}")
         return 2
     except OSError as exc:  # e.g. an output path (--profile) that cannot be written
-        print(f"fricoll: error: {exc}", file=sys.stderr)
+        _say(f"fricoll: error: {exc}")
         return 1
+    except Exception as exc:  # a bug: one line, the traceback only on request
+        _say(f"fricoll: internal error: {type(exc).__name__}: {exc}")
+        if os.environ.get("FRICOLL_DEBUG") == "1":
+            _say(traceback.format_exc().rstrip("\n"))
+        else:
+            _say(
+                "fricoll: this is a bug in fricoll; please report it with the command and the "
+                "scene (FRICOLL_DEBUG=1 shows the traceback)"
+            )
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":
