@@ -1,14 +1,21 @@
 """Integration tests: the real OpenFOAM v1912 simpleFoam with the coded granular-stress source.
 
+The outputs, the library cache, failures, the CLI, VTK and interrupts. The accuracy of the
+solved fields (against the in-process solve of the same equations, the viscous reference and
+the theory) is in test_foam_accuracy.py.
+
 Skipped on a machine without OpenFOAM, except where FRICOLL_REQUIRE_OPENFOAM=1 or CI=true: there
 a missing OpenFOAM is a failure. CI runs as root, so these tests also exercise the unprivileged
-solver account (runuser) and the copy of the case back into the output folder.
+solver account (runuser) and the copy of the case back into the output folder. A failed run's
+case is wherever the raised SolverError says (``err.case``, ``err.log``), never assumed to be
+``out/"case"``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import re
 import subprocess
 import sys
 import threading
@@ -17,57 +24,46 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fricoll.api import run_scene
 from fricoll.base.errors import SolverError
 from fricoll.core.scene import default_scene, load_scene
-from fricoll.foam.column import run_scene
 from fricoll.foam.environment import FoamEnvironment
 
 pytestmark = pytest.mark.openfoam
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
-# Accuracy the default settings must reach (issue 3): discharge within 0.5 % of (31), interior
-# cell values (y/h <= 0.9) within 0.5 % of the theory's cell means.
-DISCHARGE_TOL = 5e-3
-INTERIOR_TOL = 5e-3
-# The bed shear stress is fixed by the momentum balance of the column; the law evaluated on the
-# solved bed gradient must return it to round-off.
-BED_STRESS_TOL = 1e-8
+SUMMARY_KEYS = (
+    "converged",
+    "iterations",
+    "wall_time_s",
+    "compiled",
+    "cells",
+    "discharge_foam_m2_s",
+    "discharge_theory_m2_s",
+    "discharge_rel_error",
+    "profile_max_rel_error_interior",
+    "openfoam_version",
+)
+CSV_RTOL = 1e-10  #: profile.csv is written with 12 significant digits
 
 
-def _check_accuracy(summary: dict) -> None:
-    assert summary["converged"] is True
-    assert abs(summary["discharge_rel_error"]) < DISCHARGE_TOL
-    assert summary["profile_max_rel_error_interior"] < INTERIOR_TOL
-    assert abs(summary["bed_shear_stress_rel_error"]) < BED_STRESS_TOL
+def _discharge_from_profile(out: Path) -> float:
+    """q = sum u dy from out/profile.csv [m^2/s]."""
+    data = np.genfromtxt(out / "profile.csv", delimiter=",", names=True)
+    return float(np.sum(data["u_foam_m_s"] * (data["y_high_m"] - data["y_low_m"])))
 
 
-def test_default_scene_outputs_and_accuracy(foam: FoamEnvironment, tmp_path: Path) -> None:
+def test_default_scene_outputs(foam: FoamEnvironment, tmp_path: Path) -> None:
     out = tmp_path / "default"
     summary = run_scene(default_scene(), out, progress=False, env=foam)
-    _check_accuracy(summary)
     on_disk = json.loads((out / "summary.json").read_text())
-    for key in (
-        "converged",
-        "iterations",
-        "wall_time_s",
-        "compiled",
-        "cells",
-        "discharge_foam_m2_s",
-        "discharge_theory_m2_s",
-        "discharge_rel_error",
-        "profile_max_rel_error_interior",
-        "openfoam_version",
-    ):
-        assert key in on_disk
+    assert on_disk == summary
+    assert set(SUMMARY_KEYS) <= set(on_disk)
     assert on_disk["openfoam_version"] == "v1912"
     assert on_disk["cells"] == default_scene().mesh.cells
     data = np.genfromtxt(out / "profile.csv", delimiter=",", names=True)
-    assert {"y_m", "u_foam_m_s", "u_theory_m_s"} <= set(data.dtype.names)
+    assert {"y_m", "u_foam_m_s", "u_theory_m_s", "y_low_m", "y_high_m"} <= set(data.dtype.names)
     assert data.size == default_scene().mesh.cells
-    dy = data["y_high_m"] - data["y_low_m"]
-    assert float(np.sum(data["u_foam_m_s"] * dy)) == pytest.approx(
-        on_disk["discharge_foam_m2_s"], rel=1e-9
-    )
     assert (out / "profile.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     case = out / "case"
     assert (case / "log.blockMesh").is_file() and (case / "log.simpleFoam").is_file()
@@ -76,26 +72,12 @@ def test_default_scene_outputs_and_accuracy(foam: FoamEnvironment, tmp_path: Pat
 
 
 @pytest.mark.parametrize("name", ["dry-sand-chute.toml", "debris-flow.toml"])
-def test_other_scenes_accurate_without_compiling(
-    foam: FoamEnvironment, tmp_path: Path, name: str
-) -> None:
+def test_other_scenes_reuse_the_library(foam: FoamEnvironment, tmp_path: Path, name: str) -> None:
     run_scene(default_scene(), tmp_path / "warm", progress=False, plot=False, env=foam)
     summary = run_scene(
         load_scene(SCENES / name), tmp_path / "run", progress=False, plot=False, env=foam
     )
-    _check_accuracy(summary)
     assert summary["compiled"] is False
-
-
-def test_initial_fields_reach_the_same_answer(foam: FoamEnvironment, tmp_path: Path) -> None:
-    q = {}
-    for init in ("rest", "theory", "twice-theory"):
-        scene = default_scene().replace(solver={"initial": init})
-        q[init] = run_scene(scene, tmp_path / init, progress=False, plot=False, env=foam)[
-            "discharge_foam_m2_s"
-        ]
-    assert q["theory"] == pytest.approx(q["rest"], rel=1e-6)
-    assert q["twice-theory"] == pytest.approx(q["rest"], rel=1e-6)
 
 
 def test_diverging_configuration_raises_and_keeps_case(
@@ -108,17 +90,28 @@ def test_diverging_configuration_raises_and_keeps_case(
         run_scene(scene, tmp_path / "div", progress=False, plot=False, env=foam)
     err = info.value
     assert "diverged" in err.cause
-    assert err.case == tmp_path / "div" / "case"
-    assert (err.case / "log.simpleFoam").is_file()
-    assert "Time =" in err.tail
+    assert err.log is not None and err.log.is_file() and err.log.name == "log.simpleFoam"
+    assert "Time =" in err.tail and "Time =" in err.log.read_text()
+    assert (err.case / "system" / "fvOptions").is_file()
     assert not (tmp_path / "div" / "summary.json").exists()
 
 
-def test_iteration_limit_raises(foam: FoamEnvironment, tmp_path: Path) -> None:
+def test_iteration_limit_raises_and_keeps_the_previous_results(
+    foam: FoamEnvironment, tmp_path: Path
+) -> None:
+    out = tmp_path / "lim"
+    good = run_scene(default_scene(), out, progress=False, plot=False, env=foam)
+    before = {p: (out / p).read_bytes() for p in ("summary.json", "profile.csv")}
     scene = default_scene().replace(solver={"max_iterations": 3})
-    with pytest.raises(SolverError, match="iteration limit 3"):
-        run_scene(scene, tmp_path / "lim", progress=False, plot=False, env=foam)
-    assert (tmp_path / "lim" / "case" / "log.simpleFoam").is_file()
+    with pytest.raises(SolverError, match="iteration limit 3") as info:
+        run_scene(scene, out, progress=False, plot=False, env=foam)
+    err = info.value
+    assert err.log is not None and err.log.is_file()
+    assert "Time = 3" in err.log.read_text()
+    # the failed run replaces nothing of the previous, successful one
+    assert {p: (out / p).read_bytes() for p in before} == before
+    assert Path(good["case"]) != err.case
+    assert _discharge_from_profile(out) == pytest.approx(good["discharge_foam_m2_s"], rel=CSV_RTOL)
 
 
 def test_two_runs_at_once_compile_once(foam: FoamEnvironment, tmp_path: Path) -> None:
@@ -152,7 +145,11 @@ def test_cli_run_default_and_bad_scene(foam: FoamEnvironment, tmp_path: Path) ->
     )
     assert r.returncode == 0, r.stderr
     assert str(out) in r.stdout
-    assert json.loads((out / "summary.json").read_text())["converged"] is True
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scene"] == default_scene().name
+    assert summary["discharge_foam_m2_s"] == pytest.approx(
+        _discharge_from_profile(out), rel=CSV_RTOL
+    )
 
     bad = tmp_path / "bad.toml"
     bad.write_text(
@@ -206,7 +203,14 @@ def test_ctrl_c_stops_and_keeps_the_case(foam: FoamEnvironment, tmp_path: Path) 
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "interrupted" in err
-    case = out / "case"
+    # the interrupted run's case: the path the CLI names, else the one case kept under out/
+    kept = re.search(r"case kept at: (\S+)", err)
+    if kept:
+        case = Path(kept.group(1))
+    else:
+        logs = sorted(out.rglob("log.simpleFoam"))
+        assert len(logs) == 1, f"expected one kept case under {out}, found {logs}"
+        case = logs[0].parent
     assert (case / "log.simpleFoam").is_file() and "Time =" in (case / "log.simpleFoam").read_text()
     assert (case / "system" / "fvOptions").is_file() and (case / "scene.toml").is_file()
     assert not (out / "summary.json").exists()
