@@ -101,6 +101,14 @@ def test_result_mesh_carries_theory_error_and_viscosity(
     tau = rho * 9.81 * np.sin(scene.channel.theta) * (scene.channel.depth - df["y_m"][i])
     nu_fluid = scene.material.fluid_viscosity / rho
     assert rho * (nu[order][i] + nu_fluid) * dudy == pytest.approx(tau, rel=2e-2)
+    # meshio export to the formats users ask for, values intact
+    import meshio
+
+    for suffix in ("vtu", "vtk"):
+        back = meshio.read(result.export(tmp_path / f"column.{suffix}"))
+        assert back.cells[0].type == "hexahedron" and len(back.cells[0].data) == len(df)
+        u_back = np.asarray(back.cell_data["u_foam"][0]).ravel()
+        assert np.array_equal(np.sort(u_back), np.sort(df["u_foam_m_s"].to_numpy()))
 
 
 def _foam_bash(case: Path, command: str, user: str | None) -> subprocess.CompletedProcess:

@@ -101,6 +101,34 @@ class Result:
             grid.cell_data[name] = values
         return grid
 
+    def export(self, path: str | Path) -> Path:
+        """Write the final mesh and cell fields (those of :meth:`mesh`) to ``path`` with meshio,
+        in the format its suffix names (``.vtu``, ``.xdmf``, ``.msh``, ``.med``, ...)."""
+        import meshio
+        import numpy as np
+
+        grid = self.mesh()
+        cells = [(meshio_type, np.asarray(conn)) for meshio_type, conn in _meshio_cells(grid)]
+        data = {name: [np.asarray(grid.cell_data[name], dtype=float)] for name in grid.cell_data}
+        out = Path(path)
+        meshio.write(out, meshio.Mesh(np.asarray(grid.points), cells, cell_data=data))
+        return out
+
+
+def _meshio_cells(grid: Any) -> list[tuple[str, Any]]:
+    """pyvista cell blocks as (meshio cell type, connectivity)."""
+    import pyvista as pv
+
+    names = {pv.CellType.HEXAHEDRON: "hexahedron", pv.CellType.WEDGE: "wedge",
+             pv.CellType.TETRA: "tetra", pv.CellType.PYRAMID: "pyramid",
+             pv.CellType.POLYHEDRON: "polyhedron"}  # fmt: skip
+    blocks = []
+    for ctype, conn in grid.cells_dict.items():
+        if ctype not in names:
+            raise ValueError(f"cell type {ctype} has no meshio equivalent here")
+        blocks.append((names[ctype], conn))
+    return blocks
+
 
 def run(
     scene: Scene | str | Path | Mapping[str, Any] | None = None,

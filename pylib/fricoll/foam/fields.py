@@ -1,7 +1,9 @@
-"""Read OpenFOAM ASCII output at full precision (pyvista's reader returns float32).
+"""Read OpenFOAM output at full precision, ASCII or binary (pyvista's reader gives float32).
 
-Only what the 1-D column needs: the latest time folder, a ``volVectorField`` internal field, and
-the mesh points (from which the cell-face heights follow).
+What the cases need: the time folders, the internal field of a ``volScalarField`` or
+``volVectorField``, and the mesh points (from which the column's face heights follow). Chosen
+over PyFoam and foamlib by measurement (docs/model.md, "Libraries"): exact float64 values, both
+formats, and the fastest of the three on a 640-cell column.
 """
 
 from __future__ import annotations
@@ -35,67 +37,93 @@ def latest_time(case: Path) -> Path:
     return dirs[-1][1]
 
 
-def _list_body(text: str, after: int, what: str, path: Path) -> tuple[int, str]:
-    """Count and text inside the parentheses of the ASCII list that starts after ``after``."""
-    m = re.compile(r"\s*(\d+)\s*\(").match(text, after)
+_HEADER_FORMAT = re.compile(rb"FoamFile\s*\{[^}]*?\bformat\s+(ascii|binary)\s*;", re.S)
+_ARCH = re.compile(rb'arch\s+"([^"]*)"')
+_LIST_START = re.compile(rb"\s*(\d+)\s*\(")
+_COMPONENTS = {b"scalar": 1, b"vector": 3}
+
+
+def _format(raw: bytes, path: Path) -> str:
+    """``ascii`` or ``binary`` from the FoamFile header; binary must be 64-bit scalars."""
+    m = _HEADER_FORMAT.search(raw, 0, 4096)
+    fmt = m.group(1).decode() if m else "ascii"
+    if fmt == "binary":
+        arch = _ARCH.search(raw, 0, 4096)
+        if arch is not None and b"scalar=64" not in arch.group(1):
+            raise FricollError(f"{path}: binary with {arch.group(1).decode()}: need scalar=64")
+    return fmt
+
+
+def _read_list(raw: bytes, pos: int, width: int, fmt: str, path: Path, what: str) -> np.ndarray:
+    """The list ``N ( ... )`` that starts at ``pos``, as an (N, width) float64 array."""
+    m = _LIST_START.match(raw, pos)
     if m is None:
         raise FricollError(f"{path}: cannot find the {what} list")
     n = int(m.group(1))
-    depth, i = 1, m.end()
-    start = i
-    while depth:
-        c = text[i]
-        if c == "(":
-            depth += 1
-        elif c == ")":
-            depth -= 1
-        i += 1
-    return n, text[start : i - 1]
+    if fmt == "binary":
+        nbytes = 8 * width * n
+        body = raw[m.end() : m.end() + nbytes]
+        if len(body) != nbytes or raw[m.end() + nbytes : m.end() + nbytes + 1] != b")":
+            raise FricollError(f"{path}: truncated binary {what} list ({n} x {width} doubles)")
+        values = np.frombuffer(body, dtype="<f8").copy()
+    else:
+        end = raw.find(b"\n)", m.end())
+        if end < 0:
+            raise FricollError(f"{path}: unterminated {what} list")
+        values = np.array(raw[m.end() : end].replace(b"(", b" ").replace(b")", b" ").split(), float)
+    if values.size != width * n:
+        raise FricollError(f"{path}: expected {n} x {width} values, read {values.size}")
+    if not np.all(np.isfinite(values)):
+        raise FricollError(f"{path}: the {what} holds NaN or infinite values")
+    return values.reshape(n, width) if width > 1 else values
+
+
+def read_field(path: Path) -> np.ndarray:
+    """Internal field of a vol{Scalar,Vector}Field file (ASCII or binary), float64: shape
+    (n,) for scalars, (n, 3) for vectors; a uniform field gives one row."""
+    raw = path.read_bytes()
+    fmt = _format(raw, path)
+    m = re.search(rb"internalField\s+(uniform|nonuniform)", raw)
+    if m is None:
+        raise FricollError(f"{path}: no internalField")
+    if m.group(1) == b"uniform":
+        u = re.compile(rb"\s*\(?([^;)]*)\)?\s*;").match(raw, m.end())
+        if u is None:
+            raise FricollError(f"{path}: cannot parse uniform internalField")
+        return np.array([[float(v) for v in u.group(1).split()]])
+    lm = re.compile(rb"\s*List<(scalar|vector)>").match(raw, m.end())
+    if lm is None:
+        raise FricollError(f"{path}: internalField is not a List<scalar> or List<vector>")
+    return _read_list(raw, lm.end(), _COMPONENTS[lm.group(1)], fmt, path, "internalField")
 
 
 def read_vector_field(path: Path) -> np.ndarray:
     """Internal field of a volVectorField file as an (n, 3) float64 array."""
-    text = path.read_text()
-    m = re.search(r"internalField\s+(uniform|nonuniform)", text)
-    if m is None:
-        raise FricollError(f"{path}: no internalField")
-    if m.group(1) == "uniform":
-        u = re.match(r"\s*\(([^)]*)\)", text[m.end() :])
-        if u is None:
-            raise FricollError(f"{path}: cannot parse uniform internalField")
-        return np.array([[float(v) for v in u.group(1).split()]])
-    lm = re.compile(r"\s*List<vector>").match(text, m.end())
-    if lm is None:
-        raise FricollError(f"{path}: internalField is not a List<vector>")
-    n, body = _list_body(text, lm.end(), "internalField", path)
-    values = np.array(body.replace("(", " ").replace(")", " ").split(), dtype=float)
-    if values.size != 3 * n:
-        raise FricollError(f"{path}: expected {n} vectors, read {values.size / 3:g}")
-    if not np.all(np.isfinite(values)):
-        raise FricollError(f"{path}: internalField holds NaN or infinite values")
-    return values.reshape(n, 3)
+    values = read_field(path)
+    if values.ndim != 2 or values.shape[1] != 3:
+        raise FricollError(f"{path}: not a vector field")
+    return values
 
 
 def read_points(case: Path) -> np.ndarray:
-    """Mesh points (constant/polyMesh/points) as an (n, 3) float64 array."""
+    """Mesh points (constant/polyMesh/points, ASCII or binary) as an (n, 3) float64 array."""
     path = case / "constant" / "polyMesh" / "points"
-    text = path.read_text()
-    header_end = text.index("}", text.index("FoamFile")) + 1
-    n, body = _list_body(text, header_end + _skip_comments(text[header_end:]), "points", path)
-    values = np.array(body.replace("(", " ").replace(")", " ").split(), dtype=float)
-    return values.reshape(n, 3)
+    raw = path.read_bytes()
+    fmt = _format(raw, path)
+    header_end = raw.index(b"}", raw.index(b"FoamFile")) + 1
+    return _read_list(raw, header_end + _skip_comments(raw[header_end:]), 3, fmt, path, "points")
 
 
-def _skip_comments(s: str) -> int:
+def _skip_comments(s: bytes) -> int:
     """Offset past leading whitespace and // or /* */ comments."""
     i = 0
     while True:
-        while i < len(s) and s[i].isspace():
+        while i < len(s) and s[i : i + 1].isspace():
             i += 1
-        if s.startswith("//", i):
-            i = s.index("\n", i) + 1
-        elif s.startswith("/*", i):
-            i = s.index("*/", i) + 2
+        if s.startswith(b"//", i):
+            i = s.index(b"\n", i) + 1
+        elif s.startswith(b"/*", i):
+            i = s.index(b"*/", i) + 2
         else:
             return i
 
