@@ -155,3 +155,16 @@ def test_generated_dictionaries_parse_with_pyfoam(tmp_path: Path) -> None:
     opts = ParsedParameterFile(str(case / "system" / "fvOptions"))["granularStress"]
     assert opts["type"] == "vectorCodedSource"
     assert opts["particleDiameter"] == "$particleDiameter"
+
+
+def test_reader_binary_equals_ascii_bit_for_bit() -> None:
+    """The same OpenFOAM v1912 fields (640-cell column), written ascii and by
+    foamFormatConvert in binary (committed): the reader returns identical float64 values."""
+    from fricoll.foam.fields import read_field
+
+    base = SAMPLES / "column640"
+    for name, shape in (("U", (640, 3)), ("nuGranular", (640,))):
+        a, b = read_field(base / "ascii" / name), read_field(base / "binary" / name)
+        assert a.shape == shape
+        assert np.array_equal(a, b)
+    assert np.all(read_field(base / "binary" / "nuGranular") > 0)
