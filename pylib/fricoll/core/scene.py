@@ -609,8 +609,8 @@ def _check_physics(
             "[channel] slope",
             chan.slope,
             f"({lo:.4g}, {hi:.4g}{')' if mu_i else ']'} deg ({label})",
-            f"{why}; the window follows from {drivers} and [material] particle_density, "
-            "fluid_density, solid_fraction",
+            f"{why}; the window of [model] closure = {model.closure!r} follows from {drivers} "
+            "and [material] particle_density, fluid_density, solid_fraction",
         )
 
 
