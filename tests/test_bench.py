@@ -27,7 +27,7 @@ from fricoll.solvers.direct import (
     solve_direct,
     viscous_reference,
 )
-from fricoll.studies.bench import CSV_COLUMNS, observed_orders
+from fricoll.studies.bench import CSV_COLUMNS, analyse_orders, observed_orders, read_csv
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 # Newton stops at a relative step of 1e-14; the discrete solutions of different starts and of
@@ -194,6 +194,29 @@ def test_quick_bench_outputs(quick_bench: Path) -> None:
         assert abs(float(r["bed_shear_stress_rel_error"])) < 1e-8
     for png in ("pareto.png", "convergence.png"):
         assert (quick_bench / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.openfoam
+def test_replot_from_the_csv(quick_bench: Path, tmp_path: Path) -> None:
+    from fricoll.cli.main import main
+
+    rows = read_csv(quick_bench / "bench.csv")
+    assert {r["method"] for r in rows} == {"openfoam", "direct", "analytic"}
+    assert all(isinstance(r["converged"], bool) for r in rows)
+    # the orders computed again from the CSV are those of bench.json
+    info = json.loads((quick_bench / "bench.json").read_text())
+    again = analyse_orders(rows)
+    assert set(again) == set(info["observed_orders"])
+    for key, metrics in again.items():
+        for m, o in metrics.items():
+            assert o["cells"] == info["observed_orders"][key][m]["cells"]
+            np.testing.assert_allclose(
+                o["errors"], info["observed_orders"][key][m]["errors"], rtol=1e-15
+            )
+    out = tmp_path / "replot"
+    assert main(["bench", "--replot", str(quick_bench / "bench.csv"), "--out", str(out)]) == 0
+    for png in ("pareto.png", "convergence.png"):
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.mark.openfoam

@@ -137,7 +137,10 @@ def test_run_that_never_settles_is_stopped_by_the_wall_clock(
         run_scene(scene, tmp_path / "hang", progress=False, plot=False, env=foam, timeout_s=1.5)
     assert info.value.cause.startswith("timed out: simpleFoam stopped after 1.5 s")
     assert time.perf_counter() - t0 < 20
-    assert (tmp_path / "hang" / "case" / "log.simpleFoam").is_file()
+    # the case and its log are kept inside the output folder, where the error says
+    err = info.value
+    assert err.log is not None and err.log.is_file()
+    assert tmp_path / "hang" in err.log.parents
 
 
 @pytest.mark.openfoam

@@ -15,10 +15,10 @@ Four panels on one figure (``plot_column``):
 from __future__ import annotations
 
 from collections.abc import Mapping
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from fricoll.core.scene import Scene
+from fricoll.post.mpl import Target
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -85,7 +85,7 @@ def whole_profile(
     ax.legend(loc="lower right", fontsize=8)
 
 
-def plot_column(profile: pd.DataFrame | Mapping[str, Any], scene: Scene, path: Path) -> Path:
+def plot_column(profile: pd.DataFrame | Mapping[str, Any], scene: Scene, path: Target) -> Target:
     """Draw the column figure of ``profile`` (the columns of profile.csv, SI units) for
     ``scene`` into ``path`` (PNG); return the path."""
     import numpy as np

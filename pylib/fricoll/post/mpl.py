@@ -8,18 +8,24 @@ start fast), and pyplot is not used: a :class:`matplotlib.figure.Figure` on a
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import IO, TYPE_CHECKING, Any, Literal, TypeAlias
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
+Target: TypeAlias = "Path | str | IO[bytes]"  #: where a figure goes: a path or a binary file
 DPI = 110  #: resolution of the saved PNG files [dots per inch]
 
 
-def new_figure(width_in: float, height_in: float, layout: str | None = "constrained") -> Figure:
+def new_figure(
+    width_in: float,
+    height_in: float,
+    layout: Literal["constrained", "compressed", "tight"] | None = "constrained",
+) -> Figure:
     """An empty figure of ``width_in`` x ``height_in`` inches on an Agg canvas."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -29,10 +35,12 @@ def new_figure(width_in: float, height_in: float, layout: str | None = "constrai
     return fig
 
 
-def save(fig: Figure, path: Path, dpi: int = DPI) -> Path:
-    """Write ``fig`` to ``path`` (format from the suffix) and return the path."""
-    path = Path(path)
-    fig.savefig(path, dpi=dpi)
+def save(fig: Figure, path: Target, dpi: int = DPI) -> Target:
+    """Write ``fig`` as PNG to ``path`` (a file path, or a binary file object such as
+    ``io.BytesIO``); return ``path``."""
+    if isinstance(path, str | os.PathLike):
+        path = Path(path)
+    fig.savefig(path, dpi=dpi, format="png")
     return path
 
 
@@ -63,7 +71,7 @@ def place_labels(
     overlaps no label placed before it and stays inside the axes; a label that fits nowhere is
     left out. Returns how many were left out.
     """
-    fig = ax.get_figure()
+    fig = ax.get_figure(root=True)
     if fig is None:
         raise ValueError("place_labels: the axes belong to no figure")
     fig.draw_without_rendering()  # the final layout, so that the boxes are where they land

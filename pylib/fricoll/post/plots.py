@@ -7,15 +7,15 @@ error, is :func:`fricoll.post.column_figure.plot_column`.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 from fricoll.core.scene import Scene
+from fricoll.post.mpl import Target
 
 _ERR_FLOOR = 1e-16  #: plotted in place of an error of exactly zero
 
 
-def plot_profile(profile: Mapping[str, Any], scene: Scene, path: Path) -> Path:
+def plot_profile(profile: Mapping[str, Any], scene: Scene, path: Target) -> Target:
     """profile.png: u(y) (theory line, OpenFOAM cells thinned to about 40 markers) and the
     relative error of every cell against the theory's cell means on a log axis."""
     import numpy as np

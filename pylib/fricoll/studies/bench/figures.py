@@ -11,11 +11,12 @@ import statistics
 from pathlib import Path
 from typing import Any
 
-from fricoll.post.mpl import new_figure, place_labels, save
+from fricoll.post.mpl import new_figure, place_labels, readable_log_ticks, save
 from fricoll.studies.bench.plan import GRADINGS
 
 _FLOOR = 1e-13  # plotted in place of an error of exactly zero
 _SHOWN_WALL_S = 3.0  # the default scene's panels show `fricoll run` times up to this [s]
+# (or 1.5 times the median, when runs are slower), and the Pareto front of what is shown
 _METRICS = (
     ("discharge_rel_error_viscous", "|discharge error|", "discharge"),
     ("profile_l2_rel_error_interior_viscous", "interior L2 error", "interior (y/h <= 0.9)"),
@@ -40,6 +41,7 @@ def plot_pareto(rows: list[dict[str, Any]], path: Path, default_name: str) -> Pa
     """Error against wall time. Top: every scene and method (log time). Bottom: the default
     scene's `fricoll run` runs, linear time, with the Pareto front and its meshes labelled."""
     from matplotlib.lines import Line2D
+    from matplotlib.ticker import NullFormatter
 
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
     colors = {s: f"C{i}" for i, s in enumerate(scenes)}
@@ -73,6 +75,8 @@ def plot_pareto(rows: list[dict[str, Any]], path: Path, default_name: str) -> Pa
             ]
             if model:
                 ax.axhline(statistics.median(model), color=c, ls="--", lw=0.8)
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.yaxis.set_minor_formatter(NullFormatter())
         ax.set_title(f"{title}: all scenes", fontsize=10)
         ax.set_xlabel("wall time [s]")
         ax.set_ylabel(f"{label} vs the viscous reference [-]")
@@ -84,7 +88,9 @@ def plot_pareto(rows: list[dict[str, Any]], path: Path, default_name: str) -> Pa
             for r in rows
             if r["scene"] == default_name and r["method"] == "openfoam" and r["converged"]
         ]
-        shown = [r for r in of if r["total_wall_time_s"] <= _SHOWN_WALL_S]
+        walls = [r["total_wall_time_s"] for r in of]
+        limit = max(_SHOWN_WALL_S, 1.5 * statistics.median(walls)) if walls else _SHOWN_WALL_S
+        shown = [r for r in of if r["total_wall_time_s"] <= limit]
         for series, marker in (("refinement", "o"), ("grading", "s"), ("settings", "^")):
             rs = [r for r in shown if r["series"] == series]
             ax.semilogy(
@@ -96,7 +102,7 @@ def plot_pareto(rows: list[dict[str, Any]], path: Path, default_name: str) -> Pa
                 ms=5,
                 label=f"{series} series",
             )
-        front = _front([(r["total_wall_time_s"], _err(r, mv), r) for r in of])
+        front = _front([(r["total_wall_time_s"], _err(r, mv), r) for r in shown])
         ax.step(
             [p[0] for p in front],
             [p[1] for p in front],
@@ -105,13 +111,14 @@ def plot_pareto(rows: list[dict[str, Any]], path: Path, default_name: str) -> Pa
             lw=1.2,
             label="Pareto front (cells/grading)",
         )
+        ax.yaxis.set_minor_formatter(NullFormatter())
         ax.set_title(f"{title}: {default_name}", fontsize=10)
         off = len(of) - len(shown)
         if off:
             ax.text(
                 0.99,
                 0.01,
-                f"{off} run(s) beyond {_SHOWN_WALL_S:g} s not shown",
+                f"{off} run(s) beyond {limit:.3g} s not shown",
                 fontsize=7,
                 ha="right",
                 transform=ax.transAxes,
@@ -150,6 +157,8 @@ def plot_pareto(rows: list[dict[str, Any]], path: Path, default_name: str) -> Pa
 def plot_convergence(rows: list[dict[str, Any]], orders: dict[str, Any], path: Path) -> Path:
     """Error against cell count per scene; the observed order of the finest pair of each
     series in the legend beside its panel."""
+    from matplotlib.ticker import NullFormatter
+
     scenes = list(dict.fromkeys(k.split("|")[0] for k in orders)) or ["(no refinement series)"]
     ncol = 2 if len(scenes) > 1 else 1
     nrow = math.ceil(len(scenes) / ncol)
@@ -161,6 +170,7 @@ def plot_convergence(rows: list[dict[str, Any]], orders: dict[str, Any], path: P
         ("discharge_rel_error_viscous", "^:", "|discharge|"),
     )
     for ax, s in zip(axes.ravel(), scenes, strict=False):
+        cells: list[int] = []
         for gi, g in enumerate(GRADINGS):
             key = f"{s}|openfoam|grading={g:g}"
             if key not in orders:
@@ -169,6 +179,7 @@ def plot_convergence(rows: list[dict[str, Any]], orders: dict[str, Any], path: P
                 o = orders[key][metric]
                 if not o["cells"]:
                     continue
+                cells += o["cells"]
                 ax.loglog(
                     o["cells"],
                     [max(e, _FLOOR) for e in o["errors"]],
@@ -186,6 +197,9 @@ def plot_convergence(rows: list[dict[str, Any]], orders: dict[str, Any], path: P
                 color="0.5",
                 label="|discharge| vs (31), grading 1",
             )
+        if cells:
+            readable_log_ticks(ax.xaxis, min(cells), max(cells))
+        ax.yaxis.set_minor_formatter(NullFormatter())
         ax.set_title(f"{s} (against the viscous reference)", fontsize=10)
         ax.set_xlabel("cells")
         ax.set_ylabel("relative error [-]")

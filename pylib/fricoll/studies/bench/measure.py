@@ -195,7 +195,7 @@ def measure_openfoam(v: Variant, root: Path, keep_cases: bool) -> dict[str, Any]
         rp = replay_simple(scene)
         row["replay_iterations"] = rp.iterations
         row["replay_converged"] = rp.converged
-        row["error"] = ""
+        row.setdefault("error", "")
     if not keep_cases and case.exists():
         shutil.rmtree(case, ignore_errors=True)
     return row

@@ -64,7 +64,7 @@ def run_one(spec: Spec, rid: str, root: Path, timeout_s: float, keep: bool) -> d
         row.update(
             outcome="failed",
             cause=exc.cause,
-            iterations=log_iterations(exc.case / "log.simpleFoam"),
+            iterations=log_iterations(exc.log) if exc.log is not None else None,
             wall_time_s=time.perf_counter() - t0,
         )
         row["as_expected"] = exc.cause.startswith(expected)
