@@ -316,8 +316,8 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
             _closed(
                 0.1,
                 100.0,
-                "gravity pulls the flow down the slope: from small moons to well beyond a "
-                "centrifuge-free planet (scaled units use g = 1)",
+                "gravity pulls the flow down the slope: from a small moon to ten times the "
+                "Earth's (scaled units use g = 1)",
                 "m/s^2",
             ),
         ),
