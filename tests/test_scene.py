@@ -780,3 +780,19 @@ def test_relaxation_warning_with_newton() -> None:
     s = parse_scene(with_("solver", relaxation=0.7))
     assert len(s.warnings) == 1 and "relaxation = 0.7 < 1" in s.warnings[0]
     assert parse_scene(with_("solver", relaxation=0.7, linearization="picard")).warnings == ()
+
+
+def test_with_values_changes_dotted_keys() -> None:
+    s = default_scene()
+    t = s.with_values({"channel.slope": 26.0, "mesh.cells": 80, "name": "steeper"})
+    assert (t.channel.slope, t.mesh.cells, t.name) == (26.0, 80, "steeper")
+    assert t.material == s.material and s.channel.slope == 25.0
+    with pytest.raises(SceneError, match=r"\[channel\] slope = 80.0"):
+        s.with_values({"channel.slope": 80.0})
+    with pytest.raises(SceneError, match=r"\[channel\] depht = 1.0: allowed one of slope"):
+        s.with_values({"channel.depht": 1.0})
+    with pytest.raises(SceneError, match="unknown key"):
+        s.with_values({"chanel.slope": 26.0})
+    for bad in ("slope", "channel.", "channel.slope.deg"):
+        with pytest.raises(SceneError, match=re.escape("allowed 'name' or 'table.key'")):
+            s.with_values({bad: 26.0})

@@ -179,6 +179,26 @@ class Scene:
                 data.setdefault(table, {}).update(values)
         return parse_scene(data, source=self.source)
 
+    def with_values(self, values: dict[str, Any]) -> Scene:
+        """A new validated scene with dotted keys changed, e.g.
+        ``with_values({"channel.slope": 26.0, "mesh.cells": 80})`` (``"name"`` for the name)."""
+        tables: dict[str, Any] = {}
+        for dotted, value in values.items():
+            table, dot, key = dotted.partition(".")
+            if dotted == "name":
+                tables["name"] = value
+            elif not dot or not key or "." in key:
+                raise SceneError(
+                    self.source,
+                    [
+                        f"{self.source}: {printable(dotted)!r}: allowed 'name' or 'table.key' "
+                        f"with a table of {', '.join(TABLES)} (a dotted scene key)"
+                    ],
+                )
+            else:
+                tables.setdefault(table, {})[key] = value
+        return self.replace(**tables)
+
 
 # --- key specifications ----------------------------------------------------------------------
 
