@@ -313,11 +313,13 @@ def run_one(m: Mutation | None, source: Path, work: Path) -> dict[str, Any]:
 
 def markdown(rows: list[dict[str, Any]]) -> str:
     lines = [
-        "| mutation | file | change | result | caught by | time [s] |",
+        "| mutation | file | change | result | caught by (first failure) | time [s] |",
         "|---|---|---|---|---|---|",
     ]
     for r in rows:
         by = f"`{r['caught_by'].split('/')[-1]}`" if r["caught_by"] else r["counts"] or ""
+        if r["reason"]:
+            by += ": " + r["reason"][:110].replace("|", "/")
         lines.append(
             f"| {r['id']} | `{r['path']}` | {r['change']} | {r['result']} | {by} | "
             f"{r['time_s']:.0f} |"

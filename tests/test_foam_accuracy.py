@@ -217,8 +217,8 @@ def test_summary_and_profile_recomputed(run: Run) -> None:
 
     q = float(np.sum(u * dy))
     _, q_th = _antiderivative(run.scene)
-    assert s["discharge_foam_m2_s"] == pytest.approx(q, rel=SAME_NUMBER)
-    assert s["discharge_theory_m2_s"] == pytest.approx(q_th, rel=SAME_NUMBER)
+    assert s["discharge_foam_m2_s"] == pytest.approx(q, rel=SAME_NUMBER, abs=0.0)
+    assert s["discharge_theory_m2_s"] == pytest.approx(q_th, rel=SAME_NUMBER, abs=0.0)
     assert s["discharge_rel_error"] == pytest.approx((q - q_th) / q_th, abs=SAME_NUMBER)
     rel = (u - u_th) / u_th
     inner = yc / h <= INTERIOR_FRACTION
@@ -240,9 +240,9 @@ def test_summary_and_profile_recomputed(run: Run) -> None:
     tau_0 = rho * run.scene.channel.gravity * math.sin(theta) * h
     law = LocalLaw.from_scene(run.scene)
     tau_law = float(law.total_stress(u[0] / (yc[0] - faces[0]), law.sigma_eff(faces[0])))
-    assert tau_law == pytest.approx(tau_0, rel=BED_STRESS_TOL)
-    assert s["bed_shear_stress_theory_Pa"] == pytest.approx(tau_0, rel=SAME_NUMBER)
-    assert s["bed_shear_stress_foam_Pa"] == pytest.approx(tau_law, rel=SAME_NUMBER)
+    assert tau_law == pytest.approx(tau_0, rel=BED_STRESS_TOL, abs=0.0)
+    assert s["bed_shear_stress_theory_Pa"] == pytest.approx(tau_0, rel=SAME_NUMBER, abs=0.0)
+    assert s["bed_shear_stress_foam_Pa"] == pytest.approx(tau_law, rel=SAME_NUMBER, abs=0.0)
     assert s["bed_shear_stress_rel_error"] == pytest.approx(
         (tau_law - tau_0) / tau_0, abs=SAME_NUMBER
     )
@@ -257,6 +257,6 @@ def test_law_without_fluid_stress_is_the_theory(name: str) -> None:
     faces = solve_direct(scene).faces
     ref = viscous_reference(scene, fluid_viscosity=0.0, faces=faces)
     _, q_th = _antiderivative(scene)
-    assert ref.discharge == pytest.approx(q_th, rel=INVISCID_TOL)
+    assert ref.discharge == pytest.approx(q_th, rel=INVISCID_TOL, abs=0.0)
     u_th = _theory_cell_means(scene, faces)
     np.testing.assert_allclose(ref.cell_means(faces), u_th, rtol=INVISCID_TOL)

@@ -111,7 +111,9 @@ def test_iteration_limit_raises_and_keeps_the_previous_results(
     # the failed run replaces nothing of the previous, successful one
     assert {p: (out / p).read_bytes() for p in before} == before
     assert Path(good["case"]) != err.case
-    assert _discharge_from_profile(out) == pytest.approx(good["discharge_foam_m2_s"], rel=CSV_RTOL)
+    assert _discharge_from_profile(out) == pytest.approx(
+        good["discharge_foam_m2_s"], rel=CSV_RTOL, abs=0.0
+    )
 
 
 def test_two_runs_at_once_compile_once(foam: FoamEnvironment, tmp_path: Path) -> None:
@@ -148,7 +150,7 @@ def test_cli_run_default_and_bad_scene(foam: FoamEnvironment, tmp_path: Path) ->
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scene"] == default_scene().name
     assert summary["discharge_foam_m2_s"] == pytest.approx(
-        _discharge_from_profile(out), rel=CSV_RTOL
+        _discharge_from_profile(out), rel=CSV_RTOL, abs=0.0
     )
 
     bad = tmp_path / "bad.toml"
