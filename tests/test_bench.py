@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fricoll.base.resources import example_scenes
 from fricoll.core.local_law import LocalLaw
 from fricoll.core.reference import reference
 from fricoll.core.scene import default_scene, load_scene
@@ -29,7 +30,7 @@ from fricoll.solvers.direct import (
 )
 from fricoll.studies.bench import CSV_COLUMNS, analyse_orders, observed_orders, read_csv
 
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
+SCENES = example_scenes()  # the shipped scenes by name
 # Newton stops at a relative step of 1e-14; the discrete solutions of different starts and of
 # the flux inversion agree to round-off, a few 1e-15 (docs/benchmarks.md).
 SAME_SOLUTION = 1e-12
@@ -46,10 +47,10 @@ ORDER = 1.8  # observed order of the interior L2 error (issue target)
 
 
 @pytest.mark.parametrize(
-    "name", ["default", "dry-sand-chute.toml", "debris-flow.toml", "sedfoam-avalanche-mu-i.toml"]
+    "name", ["default", "dry-sand-chute", "debris-flow", "sedfoam-avalanche-mu-i"]
 )
 def test_direct_newton_converges_to_the_discrete_solution(name: str) -> None:
-    scene = default_scene() if name == "default" else load_scene(SCENES / name)
+    scene = default_scene() if name == "default" else load_scene(SCENES[name])
     for cells, grading in ((10, 1.0), (160, 0.2), (640, 1.0)):
         rest = solve_direct(scene, initial="rest", cells=cells, grading=grading)
         theory = solve_direct(scene, initial="theory", cells=cells, grading=grading)
@@ -96,9 +97,7 @@ def test_viscous_reference_is_the_fluid_viscosity_effect() -> None:
     )
     # mu(I): the Bagnold profile is the inviscid limit too (the regularisation of mu_s P,
     # 1e-4 of the bed shear rate, shifts q by 5e-8 there, where gd -> 0 at the surface)
-    mu_i = load_scene(SCENES / "sedfoam-avalanche-mu-i.toml").replace(
-        solver={"regularization": 1e-9}
-    )
+    mu_i = load_scene(SCENES["sedfoam-avalanche-mu-i"]).replace(solver={"regularization": 1e-9})
     assert viscous_reference(mu_i, fluid_viscosity=0.0).discharge == pytest.approx(
         reference(mu_i).discharge, rel=1e-13
     )

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from fricoll.base.resources import data_dir
+if TYPE_CHECKING:
+    from fricoll.core.scene import Scene
+
 
 DEFAULT_OUT = "fricoll-out/bench"
 DEFAULT_KEY = "default"
-SCENE_DIR = data_dir("scenes")
 FULL_SCENES = ("default", "dry-sand-chute", "debris-flow", "sedfoam-avalanche-mu-i")
 QUICK_SCENES = ("default", "dry-sand-chute", "sedfoam-avalanche-mu-i")
 FULL_CELLS = (10, 20, 40, 80, 160, 320, 640, 1280)
@@ -87,16 +88,25 @@ class Bench:
 # --- scenes and the plan ---------------------------------------------------------------------
 
 
-def load_bench_scene(key: str):
-    """Scene for a key: "default" (the embedded scene), a stem of scenes/, or a TOML path."""
+def load_bench_scene(key: str) -> Scene:
+    """Scene for a key: "default" (the embedded scene), a shipped example's name (a stem of
+    scenes/), or a TOML path."""
+    from fricoll.base.errors import FricollError
+    from fricoll.base.resources import example_scenes
     from fricoll.core.scene import default_scene, load_scene
 
     if key == DEFAULT_KEY:
         return default_scene()
     p = Path(key)
-    if p.suffix == ".toml" and p.exists():
+    if p.suffix == ".toml":
         return load_scene(p)
-    return load_scene(SCENE_DIR / f"{key}.toml")
+    examples = example_scenes()
+    if key not in examples:
+        raise FricollError(
+            f"--scenes: unknown scene key {key!r}: allowed 'default', a shipped example "
+            f"({', '.join(examples)}) or a path ending in .toml"
+        )
+    return load_scene(examples[key])
 
 
 def plan(quick: bool, scenes: list[str]) -> list[Variant]:
