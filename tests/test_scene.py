@@ -359,13 +359,13 @@ def test_bounds_keep_the_extremes_the_studies_use() -> None:
         parse_scene(d)
 
 
-def test_depth_of_at_least_half_a_particle_diameter() -> None:
-    # D = 3 mm: 1.5 mm is the least depth (a thin-flow warning); a thinner flow is refused
-    s = parse_scene(with_("channel", depth=1.5e-3))
-    assert s.channel.depth == 1.5e-3 and any("thin flow" in w for w in s.warnings)
-    p = one(with_("channel", depth=1.4e-3))
-    assert "[channel] depth = 0.0014: allowed >= 0.5 x [material] particle_diameter = 0.0015 m" in p
-    assert "half a particle" in p
+def test_depth_of_at_least_two_particle_diameters() -> None:
+    # D = 3 mm: 6 mm is the least depth (a thin-flow warning); a thinner flow is refused
+    s = parse_scene(with_("channel", depth=6e-3))
+    assert s.channel.depth == 6e-3 and any("thin flow" in w for w in s.warnings)
+    p = one(with_("channel", depth=5.9e-3))
+    assert "[channel] depth = 0.0059: allowed >= 2 x [material] particle_diameter = 0.006 m" in p
+    assert "a couple of particles" in p
 
 
 def test_derived_numbers_out_of_range_name_their_keys() -> None:
@@ -755,23 +755,23 @@ def test_coulomb_number_warnings() -> None:
     assert "N_Co(h/2) = 0.00395" in w and "2 decades" in w
     # 2500 * 0.0015 / (1900 * 0.15) = 0.0131579: within two decades
     assert parse_scene(with_("channel", depth=0.3)).warnings == ()
-    # the high side, N_Co(h/2) = rho_p R/(rho h/2) > 100, needs a flow about a particle thick
-    # and dilute: dry grains (rho_p = 2650, air 1.2) at phi = 0.01, rho = 26.5 + 0.99 * 1.2 =
-    # 27.688, h = R = 5e-4 m: N_Co(h/2) = 2 * 2650/27.688 = 191.4, mid-window slope
+    # the high side, N_Co(h/2) = rho_p R/(rho h/2) > 100, needs a thin and very dilute flow:
+    # dry grains (rho_p = 2650, air 1.2) at phi = 0.001, rho = 2.65 + 0.999 * 1.2 = 3.8488,
+    # h = 2 D = 2e-3 m (the least depth): N_Co(h/2) = 2650 * 5e-4/(3.8488 * 1e-3) = 344.3
     d = with_(
         "material",
         particle_density=2650.0,
         fluid_density=1.2,
         fluid_viscosity=1.8e-5,
         particle_diameter=1e-3,
-        solid_fraction=0.01,
+        solid_fraction=0.001,
     )
-    rho, rho_b = 27.688, 0.01 * 2648.8
+    rho, rho_b = 3.8488, 0.001 * 2648.8
     t1 = math.degrees(math.atan(rho_b / rho / math.sqrt(3)))
     t2 = math.degrees(math.atan(rho_b / rho * (2 + 1 / math.sqrt(3))))
-    d["channel"].update(depth=5e-4, slope=0.5 * (t1 + t2))
+    d["channel"].update(depth=2e-3, slope=0.5 * (t1 + t2))
     s = parse_scene(d)
-    assert any("N_Co(h/2) = 191 " in w for w in s.warnings)
+    assert any("N_Co(h/2) = 344 " in w for w in s.warnings), s.warnings
     assert any("thin flow" in w for w in s.warnings)
     assert any("percolation" in w for w in s.warnings)
 

@@ -22,7 +22,7 @@ def depths(f: ChannelFlow, n: int = 41) -> np.ndarray:
 
 
 @PROPS
-@given(fc_scenes(), st.floats(0.05, 20.0), st.floats(0.05, 20.0))
+@given(fc_scenes(), st.floats(0.16, 20.0), st.floats(0.16, 20.0))  # >= 2 D deep
 def test_discharge_is_linear_in_depth(scene, a, b) -> None:
     f = channel_flow(scene)
     h1, h2 = a * f.h, b * f.h

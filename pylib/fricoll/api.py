@@ -153,6 +153,7 @@ def run(
 
     t_start = time.perf_counter()
     sc = _scene.default_scene() if scene is None else load_scene(scene)
+    _scene.check_runnable(sc)  # e.g. a fluid so viscous that eq (31) says nothing: no run
     out_path = Path(out) if out is not None else Path("fricoll-out") / sc.name
     env = env or find_openfoam()
     env.clean_stale_work()

@@ -23,11 +23,16 @@ from typing import Any
 from fricoll import __version__
 from fricoll.base.errors import FricollError, Interrupted, SceneError
 from fricoll.base.jsonout import json_safe
-from fricoll.core.scene import Scene, default_scene, load_scene
+from fricoll.core.scene import Scene, default_scene
 
 
 def _scene(arg: str | None) -> Scene:
-    return default_scene() if arg is None else load_scene(arg)
+    """The embedded default scene, a TOML path, or the name of a shipped example."""
+    if arg is None:
+        return default_scene()
+    from fricoll.api import load_scene as load_any
+
+    return load_any(arg)
 
 
 def _json_default(o: Any) -> Any:

@@ -31,9 +31,8 @@ GRAVITY = 9.81  # m/s^2
 RANDOM_CLOSE_PACKING = 0.635  # phi_m for monodisperse spheres (paper, section I)
 PERCOLATION_THRESHOLD = 0.52  # phi_c ~ pi/6 for spheres (paper, section I)
 THIN_FLOW_H_OVER_R = 20.0  # below: collisional rather than frictional-collisional (section V)
-#: error below: a flow thinner than half a particle has no depth profile at all (a larger
-#: factor, e.g. 2, needs tests/test_theory_properties.py's depth factors >= 0.16 first)
-MIN_DEPTH_DIAMETERS = 0.5
+#: error below: a flow a couple of particles deep has no depth profile to speak of
+MIN_DEPTH_DIAMETERS = 2.0
 COULOMB_DECADES = 2.0  # warn when the mid-depth Coulomb number is outside 10^(+-2)
 
 CLOSURES = ("frictional-collisional", "mu-i")
@@ -592,7 +591,7 @@ def _check_physics(
             chan.depth,
             f">= {MIN_DEPTH_DIAMETERS:g} x [material] particle_diameter = "
             f"{MIN_DEPTH_DIAMETERS * mat.particle_diameter:g} m",
-            "a flow thinner than half a particle has no velocity profile across its depth "
+            "a flow a couple of particles deep has no velocity profile across its depth "
             "(below 10 diameters it is already a thin, collisional flow: see the warning)",
         )
     if problems:
