@@ -249,8 +249,14 @@ def _source(kind: str, work: Path) -> Path:
 _SUMMARY = re.compile(r"^(FAILED|ERROR) (\S+)(?: - (.*))?$", re.M)
 
 
-def run_tests(tree: Path, foamcase: Path | None, python_tree: Path) -> dict[str, Any]:
-    """pytest -x on TESTS in ``tree``; the package from ``python_tree``/pylib."""
+def run_tests(
+    tree: Path,
+    foamcase: Path | None,
+    python_tree: Path,
+    tests: list[str] = TESTS,
+    keyword: str | None = None,
+) -> dict[str, Any]:
+    """pytest -x on ``tests`` in ``tree``; the package from ``python_tree``/pylib."""
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(
         [str(python_tree / "pylib"), *filter(None, [env.get("PYTHONPATH")])]
@@ -260,7 +266,9 @@ def run_tests(tree: Path, foamcase: Path | None, python_tree: Path) -> dict[str,
     env.pop("FRICOLL_FOAMCASE", None)
     if foamcase is not None:
         env["FRICOLL_FOAMCASE"] = str(foamcase)
-    cmd = [str(VENV_PYTHON), "-m", "pytest", "-x", "-q", "-rfE", "-p", "no:cacheprovider", *TESTS]
+    cmd = [str(VENV_PYTHON), "-m", "pytest", "-x", "-q", "-rfE", "-p", "no:cacheprovider", *tests]
+    if keyword:
+        cmd += ["-k", keyword]
     t0 = time.perf_counter()
     try:
         r = subprocess.run(
@@ -285,7 +293,13 @@ def run_tests(tree: Path, foamcase: Path | None, python_tree: Path) -> dict[str,
     }
 
 
-def run_one(m: Mutation | None, source: Path, work: Path) -> dict[str, Any]:
+def run_one(
+    m: Mutation | None,
+    source: Path,
+    work: Path,
+    tests: list[str] = TESTS,
+    keyword: str | None = None,
+) -> dict[str, Any]:
     """Baseline (``m`` None) or one mutation, in a fresh copy under ``work``."""
     name = m.id if m else "baseline"
     dst = work / name
@@ -293,11 +307,11 @@ def run_one(m: Mutation | None, source: Path, work: Path) -> dict[str, Any]:
         _copy_tree(source, dst)
         fragment = apply(m, dst) if m else None
         # the baseline also pins the foamcase copy, as the C++ rows do
-        res = run_tests(dst, dst / "foamcase", dst)
+        res = run_tests(dst, dst / "foamcase", dst, tests, keyword)
     else:
         shutil.copytree(source / "foamcase", dst / "foamcase")
         fragment = apply(m, dst)
-        res = run_tests(source, dst / "foamcase", source)
+        res = run_tests(source, dst / "foamcase", source, tests, keyword)
     res.update(id=name, path=m.path if m else "-", change=m.change if m else "none")
     res["fragment"] = fragment
     if m is None:
@@ -334,6 +348,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", type=Path, help="write the rows and the machine here")
     p.add_argument("--markdown", type=Path, help="write the table here")
     p.add_argument("--no-baseline", action="store_true")
+    p.add_argument("--tests", nargs="+", default=TESTS, help=f"test files (default {TESTS})")
+    p.add_argument("-k", dest="keyword", help="pytest -k expression")
+    p.add_argument(
+        "--extra-test",
+        nargs="*",
+        type=Path,
+        default=[],
+        help="test files copied into the source's tests/ first (e.g. an older version)",
+    )
     p.add_argument("--check", action="store_true", help="only check that every fragment is found")
     args = p.parse_args(argv)
     chosen = [m for m in MUTATIONS if not args.only or m.id in args.only]
@@ -348,6 +371,8 @@ def main(argv: list[str] | None = None) -> int:
         work = Path(tmp)
         os.chmod(work, 0o755)  # the solver account compiles in copies of foamcase/
         source = _source(args.source, work)
+        for extra in args.extra_test:
+            shutil.copy2(extra, source / "tests" / extra.name)
         if args.check:
             for m in chosen:
                 probe = work / "check" / m.id
@@ -357,7 +382,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{m.id:28s} {m.path}: {apply(m, probe)!r}")
             return 0
         for m in [None, *chosen] if not args.no_baseline else chosen:
-            row = run_one(m, source, work)
+            row = run_one(m, source, work, args.tests, args.keyword)
             rows.append(row)
             print(
                 f"{row['id']:28s} {row['result']:12s} {row['caught_by'] or ''} "
@@ -372,7 +397,8 @@ def main(argv: list[str] | None = None) -> int:
     report = {
         "command": "scripts/mutations.py " + " ".join(argv if argv is not None else sys.argv[1:]),
         "source": args.source,
-        "tests": TESTS,
+        "tests": args.tests,
+        "keyword": args.keyword,
         "machine": machine_info(),
         "rows": [{k: v for k, v in r.items() if k != "tail"} for r in rows],
     }

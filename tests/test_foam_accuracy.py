@@ -211,9 +211,11 @@ def test_summary_and_profile_recomputed(run: Run) -> None:
     np.testing.assert_allclose(data["y_low_m"], faces[:-1], rtol=CSV_RTOL, atol=SAME_NUMBER * h)
     np.testing.assert_allclose(data["y_high_m"], faces[1:], rtol=CSV_RTOL, atol=SAME_NUMBER * h)
     np.testing.assert_allclose(data["y_m"], yc, rtol=CSV_RTOL, atol=SAME_NUMBER * h)
-    np.testing.assert_allclose(data["u_foam_m_s"], u, rtol=CSV_RTOL)
+    np.testing.assert_allclose(data["u_foam_m_s"], u, rtol=CSV_RTOL, err_msg="u_foam_m_s vs U")
     u_th = _theory_cell_means(run.scene, faces)
-    np.testing.assert_allclose(data["u_theory_m_s"], u_th, rtol=CELL_MEAN_RTOL)
+    np.testing.assert_allclose(
+        data["u_theory_m_s"], u_th, rtol=CELL_MEAN_RTOL, err_msg="u_theory_m_s vs eq (30) means"
+    )
 
     q = float(np.sum(u * dy))
     _, q_th = _antiderivative(run.scene)
