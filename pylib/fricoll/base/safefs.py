@@ -222,10 +222,21 @@ def copy_tree(
     return skipped
 
 
+def current_umask() -> int:
+    """The process umask, read without changing it (``os.umask`` would, for a moment, for
+    every thread); 0o022 where ``/proc/self/status`` has no ``Umask:`` line."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except OSError:
+        pass
+    return 0o022
+
+
 def _finish(fd: int, mode: int, owner: tuple[int, int] | None, st: os.stat_result) -> None:
-    umask = os.umask(0)
-    os.umask(umask)
-    os.fchmod(fd, mode & ~umask)
+    os.fchmod(fd, mode & ~current_umask())
     if owner is not None:
         os.fchown(fd, *owner)
     os.utime(fd, ns=(st.st_atime_ns, st.st_mtime_ns))
