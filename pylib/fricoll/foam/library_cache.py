@@ -379,7 +379,7 @@ def _link_library(case: Path, env: FoamEnvironment, lib: Path) -> None:
                 os.fchown(fd, st.st_uid, st.st_gid)
         with suppress(FileNotFoundError):
             os.unlink(lib.name, dir_fd=fd)
-        if not foreign and not _reachable(lib):
+        if env.account is not None and not _reachable(lib):
             # the account could not follow the link (e.g. a cache under a 0700 folder): copy
             _copy_into(lib, fd)
         else:
