@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from fricoll.post.mpl import new_figure, place_labels, readable_log_ticks, save
-from fricoll.studies.bench.plan import GRADINGS
+from fricoll.studies.bench.plan import DEFAULT_U_SOLVER, GRADINGS
 
 _FLOOR = 1e-13  # plotted in place of an error of exactly zero
 _SHOWN_WALL_S = 3.0  # the default scene's panels show `fricoll run` times up to this [s]
@@ -31,6 +31,20 @@ def _front(points: list[tuple[float, float, Any]]) -> list[tuple[float, float, A
             front.append((t, e, lab))
             best = e
     return front
+
+
+def _label(r: dict[str, Any]) -> str:
+    """cells/grading of a run, and what differs from the default settings."""
+    out = f"{r['cells']}/{r['grading']:g}"
+    if r["linearization"] != "newton":
+        out += f" {r['linearization']}"
+    if r["relaxation"] != 1.0:
+        out += f" relax {r['relaxation']:g}"
+    if r["initial"] != "rest":
+        out += f" from {r['initial']}"
+    if r["linear_solver"] != DEFAULT_U_SOLVER:
+        out += f" {r['linear_solver']}"
+    return out
 
 
 def _err(r: dict[str, Any], m: str) -> float:
@@ -109,7 +123,7 @@ def plot_pareto(rows: list[dict[str, Any]], path: Path, default_name: str) -> Pa
             where="post",
             color="C3",
             lw=1.2,
-            label="Pareto front (cells/grading)",
+            label="Pareto front (cells/grading, settings)",
         )
         ax.yaxis.set_minor_formatter(NullFormatter())
         ax.set_title(f"{title}: {default_name}", fontsize=10)
@@ -126,11 +140,11 @@ def plot_pareto(rows: list[dict[str, Any]], path: Path, default_name: str) -> Pa
         ax.set_xlabel("wall time of `fricoll run` [s]")
         ax.set_ylabel(f"{label} vs the viscous reference [-]")
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7.5, loc="upper right")
+        ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=4)
         place_labels(
             ax,
             [(p[0], p[1]) for p in front],
-            [f"{p[2]['cells']}/{p[2]['grading']:g}" for p in front],
+            [_label(p[2]) for p in front],
             fontsize=7,
             color="C3",
         )

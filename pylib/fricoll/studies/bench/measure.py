@@ -80,6 +80,14 @@ def run_cli(
     return wall, rc, err, summary
 
 
+def _error_line(stderr: str, status: int) -> str:
+    """The line of a failed `fricoll run`'s stderr that says why (its scene warnings come
+    first), at most 300 characters."""
+    lines = stderr.strip().splitlines()
+    why = [x for x in lines if x.startswith("fricoll: error")] or lines or [f"exit status {status}"]
+    return why[0][:300]
+
+
 def _median(xs: list[float]) -> float:
     return float(statistics.median(xs)) if xs else math.nan
 
@@ -171,7 +179,7 @@ def measure_openfoam(v: Variant, root: Path, keep_cases: bool) -> dict[str, Any]
             converged=False,
             iterations=log_iterations(case / "log.simpleFoam"),
             total_wall_time_s=wall,
-            error=(err.strip().splitlines() or [f"exit status {rc}"])[0][:300],
+            error=_error_line(err, rc),
         )
     else:
         u, faces = _read_case(case)
