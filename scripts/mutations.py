@@ -281,6 +281,9 @@ def run_tests(
     wall = time.perf_counter() - t0
     m = _SUMMARY.search(out)
     by, why = (m.group(2), (m.group(3) or "")[:200]) if m else (None, None)
+    if why is not None and len(why.strip()) < 20:  # numpy: the message starts on later lines
+        details = [ln[1:].strip() for ln in out.splitlines() if ln.startswith("E ")]
+        why = "; ".join(d for d in details if d and d != "AssertionError:")[:200] or why
     counts = re.findall(r"^=*\s*(.*(?:passed|failed|error).*?)\s*=*$", out, re.M)
     return {
         "status": status,
