@@ -384,15 +384,16 @@ def main(argv: list[str] | None = None) -> int:
                 shutil.copy2(source / m.path, probe / m.path)
                 print(f"{m.id:28s} {m.path}: {apply(m, probe)!r}")
             return 0
-        for m in [None, *chosen] if not args.no_baseline else chosen:
-            row = run_one(m, source, work, args.tests, args.keyword)
+        todo: list[Mutation | None] = [*chosen] if args.no_baseline else [None, *chosen]
+        for mut in todo:
+            row = run_one(mut, source, work, args.tests, args.keyword)
             rows.append(row)
             print(
                 f"{row['id']:28s} {row['result']:12s} {row['caught_by'] or ''} "
                 f"({row['time_s']:.0f} s) {row['reason'] or ''}",
                 flush=True,
             )
-            if m is None and row["result"] != "pass":
+            if mut is None and row["result"] != "pass":
                 print(row["tail"], file=sys.stderr)
                 return 1
     table = markdown(rows)

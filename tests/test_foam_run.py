@@ -62,7 +62,9 @@ def test_default_scene_outputs(foam: FoamEnvironment, tmp_path: Path) -> None:
     assert on_disk["openfoam_version"] == "v1912"
     assert on_disk["cells"] == default_scene().mesh.cells
     data = np.genfromtxt(out / "profile.csv", delimiter=",", names=True)
-    assert {"y_m", "u_foam_m_s", "u_theory_m_s", "y_low_m", "y_high_m"} <= set(data.dtype.names)
+    assert {"y_m", "u_foam_m_s", "u_theory_m_s", "y_low_m", "y_high_m"} <= set(
+        data.dtype.names or ()
+    )
     assert data.size == default_scene().mesh.cells
     assert (out / "profile.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     case = out / "case"
