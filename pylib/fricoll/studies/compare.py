@@ -95,7 +95,8 @@ def _plot(
 ) -> None:
     import numpy as np
 
-    from fricoll.post.mpl import new_figure, save
+    from fricoll.post.column_figure import MARKERS
+    from fricoll.post.mpl import new_figure, readable_log_ticks, save
 
     fig = new_figure(10, 4.6)
     ax, ax2 = fig.subplots(1, 2)
@@ -105,14 +106,16 @@ def _plot(
         ref = reference(_with_closure(scene, closure))
         ax.plot(ref.velocity(yy), yy / h, "-", color=color, lw=1, label=f"{closure}, theory")
         p = profiles[closure]
+        y = p["y_m"]
+        picks = np.unique(np.searchsorted(y, np.linspace(y[0], y[-1], MARKERS)).clip(0, y.size - 1))
         ax.plot(
-            p["u_foam_m_s"],
-            p["y_m"] / h,
+            p["u_foam_m_s"][picks],
+            y[picks] / h,
             "o",
             mfc="none",
             ms=3,
             color=color,
-            label=f"{closure}, OpenFOAM",
+            label=f"{closure}, OpenFOAM ({picks.size} of {y.size} cells)",
         )
         hs = np.geomspace(0.4 * h, 2.5 * h, 60)
         q = [reference(_with_closure(scene, closure, float(x))).discharge for x in hs]
@@ -133,6 +136,7 @@ def _plot(
     ax.set_title(f"{scene.name}: slope {scene.channel.slope:g} deg, h = {h:g} m")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
+    readable_log_ticks(ax2.xaxis, 0.4 * h, 2.5 * h)
     ax2.set_xlabel("depth h [m]")
     ax2.set_ylabel("discharge per unit width q [m^2/s]")
     ax2.set_title("discharge laws")
