@@ -306,7 +306,7 @@ def measure_breakdown(
                 [
                     sys.executable,
                     "-c",
-                    "import matplotlib; matplotlib.use('Agg'); import matplotlib.pyplot",
+                    "import matplotlib.figure, matplotlib.backends.backend_agg",
                 ]
             )[0]
             for _ in range(n)
