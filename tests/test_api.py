@@ -72,7 +72,7 @@ def test_readme_example_runs(foam: FoamEnvironment, tmp_path: Path) -> None:
     assert rel == pytest.approx(summary["discharge_rel_error"], rel=1e-12)
     assert abs(rel) < 5e-3  # dry sand: the fluid term is small (docs/model.md)
     assert "u_foam_m_s" in lines[1]
-    assert Path(lines[-1]) == out / "case"
+    assert (tmp_path / lines[-1]).resolve() == (out / "case").resolve()
 
 
 @pytest.mark.openfoam

@@ -161,18 +161,32 @@ def run(
         work = env.new_work_case(sc.name)
         in_place = work is None
         case = results.attempt / "case" if in_place else work
+        copy = results.attempt / "case"
+
+        def collect(c: Path) -> Path:
+            if not in_place:
+                skipped = env.retrieve(c, copy, results.owner)
+                for entry in skipped:
+                    _say(notify, f"not copied out of the solver's case: {entry}")
+            return copy
+
         try:
             column = run_column(
-                sc, case, env, progress=progress, timeout_s=timeout_s, vtk=vtk, notify=notify
+                sc,
+                case,
+                env,
+                progress=progress,
+                timeout_s=timeout_s,
+                vtk=vtk,
+                notify=notify,
+                collect=collect,
             )
-            if not in_place:
-                env.retrieve(case, results.attempt / "case", results.owner)
             t = time.perf_counter()
             summary = dict(column.summary)
             final_case = out_path / "case"
             summary["case"] = str(final_case)
             if "vtk_file" in summary:
-                summary["vtk_file"] = str(final_case / Path(summary["vtk_file"]).relative_to(case))
+                summary["vtk_file"] = str(final_case / Path(summary["vtk_file"]).relative_to(copy))
             results.write("profile.csv", profile_csv(column.profile))
             if plot:
                 from fricoll.post.plots import plot_profile
@@ -199,9 +213,14 @@ def run(
     return Result(summary, out_path, out_path / "case", sc)
 
 
+def _say(notify: Callable[[str], None] | None, message: str) -> None:
+    if notify is not None:
+        notify(message)
+
+
 def _keep_failure(results: ResultsDir, env: Any, case: Path, in_place: bool, exc: BaseException):
     """Keep the failed attempt (its case and log) under ``out/failed/``; return its path."""
-    if not in_place and case.exists():
+    if not in_place and case.exists() and not (results.attempt / "case").exists():
         with contextlib.suppress(OSError):  # e.g. a full disk: error.txt still says why
             env.retrieve(case, results.attempt / "case", results.owner)
     reason = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__

@@ -129,7 +129,7 @@ class SimpleMonitor:
 class ColumnRun:
     """A converged column run, evaluated against the theory."""
 
-    case: Path  #: where the case was run
+    case: Path  #: the case the results were read from (the collected copy, as root)
     summary: dict[str, Any]  #: the numbers of summary.json (without the output paths)
     profile: dict[str, np.ndarray]  #: cell-wise columns, :data:`PROFILE_COLUMNS`
 
@@ -145,8 +145,14 @@ def run_column(
     timeout_s: float | None = None,
     vtk: bool = False,
     notify: Notify | None = None,
+    collect: Callable[[Path], Path] | None = None,
 ) -> ColumnRun:
-    """Write ``scene`` into ``case``, run it, evaluate it; raise SolverError (case kept)."""
+    """Write ``scene`` into ``case``, run it, evaluate it; raise SolverError (case kept).
+
+    ``collect(case)`` returns the folder the results are read from: as root the case belongs
+    to the solver account, so it is first copied out without following anything
+    (:meth:`FoamEnvironment.retrieve`) and only that copy is read; by default the case itself.
+    """
     timings: dict[str, float] = {}
     ref = reference(scene)
     code = coded_source()
@@ -189,8 +195,17 @@ def run_column(
             solve.log,
             solve.tail,
         )
+    if vtk:
+        from fricoll.foam.vtk import write_vtk
+
+        t = time.perf_counter()
+        vtk_rel = write_vtk(env, case).relative_to(case)
+        timings["vtk_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    result = evaluate(scene, case)
+    local = collect(case) if collect is not None else case
+    timings["collect_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    result = evaluate(scene, local)
     timings["read_results_s"] = time.perf_counter() - t
     profile = result.pop("_profile")
     summary: dict[str, Any] = {
@@ -209,13 +224,11 @@ def run_column(
         "solver_wall_time_s": timings["simpleFoam_s"],
     }
     if vtk:
-        from fricoll.foam.vtk import check_vtk, write_vtk
+        from fricoll.foam.vtk import check_vtk
 
-        t = time.perf_counter()
-        summary.update(check_vtk(write_vtk(env, case), profile["u_foam_m_s"]))
-        timings["vtk_s"] = time.perf_counter() - t
+        summary.update(check_vtk(local / vtk_rel, profile["u_foam_m_s"]))
     summary["timings_s"] = timings
-    return ColumnRun(case, summary, profile)
+    return ColumnRun(local, summary, profile)
 
 
 def _discharge_change(qs: list[float]) -> float:

@@ -67,9 +67,13 @@ def _read_list(raw: bytes, pos: int, width: int, fmt: str, path: Path, what: str
             raise FricollError(f"{path}: truncated binary {what} list ({n} x {width} doubles)")
         values = np.frombuffer(body, dtype="<f8").copy()
     else:
-        end = raw.find(b"\n)", m.end())
-        if end < 0:
-            raise FricollError(f"{path}: unterminated {what} list")
+        # the list ends at the (n+1)-th ")" for vectors "(x y z)", the first for scalars; short
+        # lists stand on one line ("3((0 0 0) (1 0 0) (2 0 0))"), long ones one value a line
+        end = m.end() - 1
+        for _ in range(n + 1 if width > 1 else 1):
+            end = raw.find(b")", end + 1)
+            if end < 0:
+                raise FricollError(f"{path}: unterminated {what} list")
         values = np.array(raw[m.end() : end].replace(b"(", b" ").replace(b")", b" ").split(), float)
     if values.size != width * n:
         raise FricollError(f"{path}: expected {n} x {width} values, read {values.size}")
