@@ -206,6 +206,8 @@ def run(
             failed = _keep_failure(results, env, case, in_place, exc)
             if isinstance(exc, SolverError):
                 raise exc.moved(failed / "case") from None
+            exc.add_note(f"case kept at: {failed / 'case'}")
+            exc.add_note(f"previous results in {out_path} unchanged")
             raise
         finally:
             if not in_place:

@@ -1,6 +1,6 @@
 """Command line: ``fricoll theory | run | bench | stress | compare | doctor``.
 
-Heavy libraries (matplotlib, pyvista, PyFoam) are imported inside the commands that use them, so
+Heavy libraries (matplotlib, pyvista, pandas) are imported inside the commands that use them, so
 ``fricoll --help`` answers at once. Errors meant for the user are printed without a traceback and
 give exit status 2 (bad input) or 1 (failed run); anything else is reported in one line as an
 internal error (70). SIGTERM and SIGHUP stop a command like Ctrl-C (exit 128 + signal number),
@@ -146,6 +146,11 @@ def _silence_stdout() -> None:
         pass
 
 
+def _notes(exc: BaseException) -> str:
+    """The notes a run attached on its way out (e.g. "case kept at: ..."), one per line."""
+    return "".join(f"\n  {n}" for n in getattr(exc, "__notes__", ()))
+
+
 def _signal_name(signum: int) -> str:
     try:
         return signal.Signals(signum).name
@@ -167,10 +172,10 @@ def main(argv: list[str] | None = None) -> int:
         _silence_stdout()
         return EXIT_BROKEN_PIPE
     except Interrupted as exc:
-        _say(f"fricoll: interrupted by {_signal_name(exc.signum)}")
+        _say(f"fricoll: interrupted by {_signal_name(exc.signum)}{_notes(exc)}")
         return 128 + exc.signum
-    except KeyboardInterrupt:
-        _say("fricoll: interrupted")
+    except KeyboardInterrupt as exc:
+        _say(f"fricoll: interrupted{_notes(exc)}")
         return 128 + signal.SIGINT
     finally:
         _restore_signal_handlers(previous)

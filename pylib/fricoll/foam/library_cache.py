@@ -291,14 +291,10 @@ def _store(env: FoamEnvironment, key_dir_fd: int, name: str, src_fd: int) -> Non
 
 
 def _one_iteration(control: Path) -> None:
-    """Edit a controlDict (with PyFoam) to run one iteration and write nothing."""
-    from PyFoam.RunDictionary.ParsedParameterFile import ParsedParameterFile
-
-    d = ParsedParameterFile(str(control))
-    d["endTime"] = 1
-    d["writeInterval"] = 1000
-    d["functions"] = {}
-    d.writeFile()
+    """Make a controlDict run one iteration and write nothing: entries appended at the end
+    override the earlier ones (OpenFOAM keeps the last of a repeated keyword)."""
+    with control.open("a") as fh:
+        fh.write("\n// fricoll: compile only\nendTime         1;\nwriteInterval   1000;\n")
 
 
 def _warn(message: str) -> None:
