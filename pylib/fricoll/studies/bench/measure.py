@@ -401,20 +401,21 @@ def _simplefoam_phases(env, case: Path, repeats: int) -> dict[str, float]:
 
     ``stdbuf -oL`` makes OpenFOAM's stdout line-buffered so each line arrives when printed.
     """
-    from fricoll.foam.fields import time_dirs
     from fricoll.foam.runner import run_app
 
-    parent = env.work_root or case.parent
-    work = Path(tempfile.mkdtemp(prefix="bench-phases-", dir=parent))
+    # a fresh work folder of the solver account (as root), written while still ours, then
+    # handed over; startFrom startTime, so each repeat starts from 0 and rewrites the last time
+    work = env.new_work_case("bench-phases")
+    scratch = None
+    if work is None:
+        scratch = Path(tempfile.mkdtemp(prefix="bench-phases-", dir=case.parent))
+        work = scratch / "case"
     results: dict[str, list[float]] = {}
     try:
         for part in ("system", "constant", "0", "dynamicCode"):
             shutil.copytree(case / part, work / part, symlinks=True)
         env.hand_over(work)
         for _ in range(repeats):
-            for t, p in time_dirs(work):
-                if t > 0:
-                    shutil.rmtree(p)
             marker = _PhaseMarker()
             run_app(
                 env,
@@ -440,7 +441,10 @@ def _simplefoam_phases(env, case: Path, repeats: int) -> dict[str, float]:
             for k, x in ph.items():
                 results.setdefault(k, []).append(x)
     finally:
-        shutil.rmtree(work, ignore_errors=True)
+        if scratch is not None:
+            shutil.rmtree(scratch, ignore_errors=True)
+        else:
+            env.discard(work)
     med = {k: _median(v) for k, v in results.items()}
     med["per_iteration_s"] = med["iterations_s"] / max(med["iterations"], 1)
     return med
