@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import threading
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -152,6 +153,8 @@ def run(
     from fricoll.foam.environment import find_openfoam
 
     t_start = time.perf_counter()
+    if plot or vtk:  # matplotlib's import (~0.3 s) overlaps the OpenFOAM run on the other core
+        threading.Thread(target=_preload_figures, name="fricoll-preload", daemon=True).start()
     sc = _scene.default_scene() if scene is None else load_scene(scene)
     _scene.check_runnable(sc)  # e.g. a fluid so viscous that eq (31) says nothing: no run
     out_path = Path(out) if out is not None else Path("fricoll-out") / sc.name
@@ -213,6 +216,16 @@ def run(
             if not in_place:
                 env.discard(case)
     return Result(summary, out_path, out_path / "case", sc)
+
+
+def _preload_figures() -> None:
+    """Import what the pictures need, in a thread, while the solver runs in its process."""
+    with contextlib.suppress(Exception):  # the real import reports any problem
+        import matplotlib.backends.backend_agg
+        import matplotlib.figure
+        import matplotlib.ticker  # noqa: F401
+
+        import fricoll.post.plots  # noqa: F401
 
 
 def _say(notify: Callable[[str], None] | None, message: str) -> None:

@@ -62,7 +62,7 @@ def cmd_doctor(args: argparse.Namespace) -> int:
     return doctor(clean=args.clean, as_json=args.json)
 
 
-def add_commands(sub: argparse._SubParsersAction) -> None:
+def add_commands(sub: argparse._SubParsersAction, argv: list[str] | None = None) -> None:
     """Register the OpenFOAM sub-commands on the CLI's sub-parser set."""
     r = sub.add_parser("run", help="run a scene with OpenFOAM and validate it against theory")
     r.add_argument("scene", nargs="?", help="scene TOML file (default: the embedded scene)")
@@ -99,8 +99,29 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     d.add_argument("--json", action="store_true", help="print the checks as JSON")
     d.set_defaults(func=cmd_doctor)
 
-    from fricoll.studies import bench, compare, stress
+    # The studies import pandas, scipy and their own packages (0.2 s): a study's real parser is
+    # built only when the command line names it; otherwise a stub lists it in --help.
+    wanted = _command_word(argv)
+    for name, help_text in STUDIES.items():
+        if name == wanted:
+            import importlib
 
-    bench.register(sub)
-    stress.register(sub)
-    compare.register(sub)
+            importlib.import_module(f"fricoll.studies.{name}").register(sub)
+        else:
+            sub.add_parser(name, help=help_text, add_help=False)
+
+
+#: the study commands and their one-line help (the real parsers live in fricoll.studies)
+STUDIES = {
+    "bench": "benchmark run time against error (docs/benchmarks.md)",
+    "stress": "sweep that tries to break the solver (docs/stability.md)",
+    "compare": "run both closures at three depths and draw both discharge laws",
+}
+
+
+def _command_word(argv: list[str] | None) -> str | None:
+    """The sub-command named on the command line (the first word that is not an option)."""
+    import sys
+
+    words = sys.argv[1:] if argv is None else argv
+    return next((w for w in words if not w.startswith("-")), None)

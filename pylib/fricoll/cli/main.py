@@ -76,7 +76,7 @@ def _write_composite(scene: Scene, path: Path, points: int) -> Path:
     return path
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="fricoll",
         description="Frictional-collisional granular suspension flows down rough inclines: "
@@ -97,7 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from fricoll.cli.commands import add_commands
 
-    add_commands(sub)
+    add_commands(sub, argv)
     return ap
 
 
@@ -182,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
-    args = build_parser().parse_args(argv)
+    args = build_parser(argv).parse_args(argv)
     try:
         status = int(args.func(args))
         sys.stdout.flush()  # a closed pipe shows here, inside the handlers below
