@@ -210,3 +210,19 @@ def test_wheel_in_a_fresh_venv_runs_a_scene(foam: FoamEnvironment, tmp_path: Pat
     assert r.returncode == 0, r.stderr
     summary = __import__("json").loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["scene"] == "dry-sand-chute" and abs(summary["discharge_rel_error"]) < 5e-3
+
+
+@pytest.mark.openfoam
+def test_compare_runs_on_its_default_scene(foam: FoamEnvironment, tmp_path: Path) -> None:
+    r = subprocess.run(
+        [str(VENV_PY.with_name("fricoll")), "compare", "--quiet", "--out", "cmp"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert r.returncode == 0, r.stderr
+    info = __import__("json").loads((tmp_path / "cmp" / "compare.json").read_text())
+    closures = {run["closure"] for run in info["runs"]}
+    assert closures == {"frictional-collisional", "mu-i"} and len(info["runs"]) == 6
+    assert (tmp_path / "cmp" / "compare.png").read_bytes()[:4] == b"\x89PNG"

@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     import numpy as np
 
 CLOSURES = ("frictional-collisional", "mu-i")
+DEFAULT_SCENE = "sedfoam-avalanche-mu-i"  #: a shipped scene inside both closures' windows
 
 
 def _with_closure(scene: Scene, closure: str, depth: float | None = None) -> Scene:
@@ -148,7 +149,9 @@ def _plot(
 def cmd_compare(args: argparse.Namespace) -> int:
     from fricoll.cli.main import _scene, dumps
 
-    scene = _scene(args.scene)
+    # the embedded default scene (25 deg) is beyond mu(I)'s steady window (theta_2 = 16.9 deg):
+    # compare's own default is SedFoam's avalanche, steady under both closures
+    scene = _scene(args.scene if args.scene is not None else DEFAULT_SCENE)
     factors = tuple(float(x) for x in args.depths.split(","))
     if not factors or any(not (math.isfinite(f) and f > 0) for f in factors) or 1.0 not in factors:
         raise ValueError(f"--depths {args.depths!r}: positive factors including 1")
@@ -177,8 +180,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "scene",
         nargs="?",
-        help="scene TOML file (default: the embedded scene); "
-        "its [model] must hold A, C and mu_s, mu_2, I_0 (defaults apply)",
+        help=f"scene TOML file or example name (default: {DEFAULT_SCENE}, steady under both "
+        "closures); its [model] must hold A, C and mu_s, mu_2, I_0 (defaults apply), and its "
+        "slope must lie in both closures' steady windows",
     )
     p.add_argument("--out", metavar="DIR", help="output folder (default fricoll-out/compare-NAME)")
     p.add_argument(
