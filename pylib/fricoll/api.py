@@ -153,8 +153,6 @@ def run(
     from fricoll.foam.environment import find_openfoam
 
     t_start = time.perf_counter()
-    if plot or vtk:  # matplotlib's import (~0.3 s) overlaps the OpenFOAM run on the other core
-        threading.Thread(target=_preload_figures, name="fricoll-preload", daemon=True).start()
     sc = _scene.default_scene() if scene is None else load_scene(scene)
     _scene.check_runnable(sc)  # e.g. a fluid so viscous that eq (31) says nothing: no run
     out_path = Path(out) if out is not None else Path("fricoll-out") / sc.name
@@ -183,6 +181,7 @@ def run(
                 vtk=vtk,
                 notify=notify,
                 collect=collect,
+                on_solve=_start_preload if (plot or vtk) else None,
             )
             t = time.perf_counter()
             summary = dict(column.summary)
@@ -216,6 +215,12 @@ def run(
             if not in_place:
                 env.discard(case)
     return Result(summary, out_path, out_path / "case", sc)
+
+
+def _start_preload() -> None:
+    """Import matplotlib (~0.45 s) in a thread while blockMesh and simpleFoam run in their own
+    processes: the main thread then only waits on their output (docs/benchmarks.md)."""
+    threading.Thread(target=_preload_figures, name="fricoll-preload", daemon=True).start()
 
 
 def _preload_figures() -> None:

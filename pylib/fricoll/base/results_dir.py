@@ -22,7 +22,6 @@ import errno
 import fcntl
 import os
 import pwd
-import secrets
 import shutil
 import signal
 import stat
@@ -72,7 +71,7 @@ class ResultsDir:
         self.out = Path(out)
         self.owner = owner
         self.stamp = time.strftime("%Y%m%dT%H%M%S", time.gmtime())
-        self.attempt = self.out / f"{_ATTEMPT}{self.stamp}-{secrets.token_hex(3)}"
+        self.attempt = self.out / f"{_ATTEMPT}{self.stamp}-{os.urandom(3).hex()}"
         self._out_fd = -1
         self._attempt_fd = -1
         self._lock_fd = -1
@@ -176,7 +175,7 @@ class ResultsDir:
     def publish(self) -> None:
         """Swap the attempt's entries into ``out``, replacing the previous results whole."""
         new = [n for n in sorted(os.listdir(self._attempt_fd)) if not n.startswith(".")]
-        trash = f"{_TRASH}{self.stamp}-{secrets.token_hex(3)}"
+        trash = f"{_TRASH}{self.stamp}-{os.urandom(3).hex()}"
         old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
         try:
             os.mkdir(trash, 0o700, dir_fd=self._out_fd)

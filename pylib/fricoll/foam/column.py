@@ -146,12 +146,15 @@ def run_column(
     vtk: bool = False,
     notify: Notify | None = None,
     collect: Callable[[Path], Path] | None = None,
+    on_solve: Callable[[], None] | None = None,
 ) -> ColumnRun:
     """Write ``scene`` into ``case``, run it, evaluate it; raise SolverError (case kept).
 
     ``collect(case)`` returns the folder the results are read from: as root the case belongs
     to the solver account, so it is first copied out without following anything
     (:meth:`FoamEnvironment.retrieve`) and only that copy is read; by default the case itself.
+    ``on_solve()`` is called when the OpenFOAM applications start (e.g. to overlap work with
+    them: they run in their own processes).
     """
     timings: dict[str, float] = {}
     ref = reference(scene)
@@ -163,6 +166,8 @@ def run_column(
     compiled = ensure_library(env, code, case, notify=notify)
     timings["library_s"] = time.perf_counter() - t
     env.hand_over(case)
+    if on_solve is not None:
+        on_solve()
     mesh = run_app(env, "blockMesh", case)
     timings["blockMesh_s"] = mesh.wall_time_s
     tol = discharge_tolerance(scene)

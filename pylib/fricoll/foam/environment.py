@@ -47,7 +47,6 @@ import json
 import os
 import pwd
 import re
-import secrets
 import shutil
 import stat
 import time
@@ -119,7 +118,7 @@ class FoamEnvironment:
         the case into before :meth:`hand_over`. None without an account (work in place)."""
         if self.account is None or self.work_root is None:
             return None
-        name = f"{_LABEL.sub('_', label)[:64] or 'case'}-{secrets.token_hex(6)}"
+        name = f"{_LABEL.sub('_', label)[:64] or 'case'}-{os.urandom(6).hex()}"
         root_fd = os.open(self.work_root, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
         try:
             os.mkdir(name, 0o700, dir_fd=root_fd)

@@ -53,7 +53,14 @@ def readable_log_ticks(axis: Any, lo: float, hi: float) -> None:
     if lo > 0 and math.log10(hi / lo) < 2:
         axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
         axis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+    else:  # plain "1e-05" text: matplotlib's default 10^n labels go through mathtext, whose
+        # parser (pyparsing) cost 0.11 s of a 0.36 s profile.png
+        axis.set_major_formatter(FuncFormatter(_decade_label))
     axis.set_minor_formatter(NullFormatter())
+
+
+def _decade_label(v: float, _pos: int | None = None) -> str:
+    return f"{v:g}" if 1e-3 <= abs(v) < 1e4 else f"{v:.0e}".replace("e-0", "e-").replace("e+0", "e")
 
 
 _OFFSETS = ((4, 4), (4, -11), (-4, 4), (-4, -11), (4, 14), (4, -21), (-4, 14), (-4, -21))
