@@ -7,4 +7,6 @@ ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 bash scripts/setup.sh
 .venv/bin/ruff check pylib tests scripts
+.venv/bin/ruff format --check pylib tests scripts
+.venv/bin/mypy
 FRICOLL_REQUIRE_OPENFOAM=1 .venv/bin/pytest "$@"

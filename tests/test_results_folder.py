@@ -171,3 +171,22 @@ def test_leftover_attempt_of_a_killed_run_is_rescued(foam: FoamEnvironment, tmp_
     rescued = out / "failed" / "20260101T000000-abcdef-incomplete"
     assert (rescued / "case" / "log.simpleFoam").read_text() == "Time = 1\n"
     assert not list(out.glob(".attempt-*"))
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="handing results to a user needs root")
+def test_results_handed_to_the_owner(foam: FoamEnvironment, tmp_path: Path) -> None:
+    nobody = pwd.getpwnam("nobody")
+    out = tmp_path / "for-nobody"
+    run(default_scene(), out, plot=False, env=foam, owner="nobody")
+    owners = {p.relative_to(out): p.lstat().st_uid for p in [out, *out.rglob("*")]}
+    foreign = {
+        str(p): uid
+        for p, uid in owners.items()
+        if uid != nobody.pw_uid and p.name != ".fricoll.lock" and not (out / p).is_symlink()
+    }
+    assert foreign == {}
+    assert (out / "case" / "log.simpleFoam").stat().st_uid == nobody.pw_uid
+    # and a second run for nobody into the folder nobody now owns is allowed; root's own is not
+    run(default_scene(), out, plot=False, env=foam, owner="nobody")
+    with pytest.raises(FricollError, match="belongs to user nobody"):
+        run(default_scene(), out, plot=False, env=foam)
