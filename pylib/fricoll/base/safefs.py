@@ -32,6 +32,7 @@ from pathlib import Path
 
 _DIR_FLAGS = os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | os.O_CLOEXEC
 _FILE_FLAGS = os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC
+_NEW_FLAGS = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC
 CHUNK = 1 << 20
 
 
@@ -296,12 +297,7 @@ def _copy_fd(
                 continue
             try:
                 mode = 0o755 if st.st_mode & 0o111 else 0o644
-                out = os.open(
-                    name,
-                    os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC,
-                    0o600,
-                    dir_fd=dfd,
-                )
+                out = open_new(dfd, name)
                 try:
                     while chunk := os.read(fd, CHUNK):
                         os.write(out, chunk)
@@ -312,15 +308,15 @@ def _copy_fd(
                 os.close(fd)
 
 
+def open_new(dir_fd: int, name: str, mode: int = 0o600) -> int:
+    """Create ``name`` in ``dir_fd`` for writing; fail if anything (a planted symlink) is there."""
+    return os.open(name, _NEW_FLAGS, mode, dir_fd=dir_fd)
+
+
 def write_atomic(dir_fd: int, name: str, data: bytes, mode: int = 0o644) -> None:
     """Write ``name`` in ``dir_fd`` by a new temporary file (``O_EXCL``), fsync and rename."""
     tmp = f".{name}.{os.getpid()}.{os.urandom(4).hex()}.tmp"
-    fd = os.open(
-        tmp,
-        os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC,
-        0o600,
-        dir_fd=dir_fd,
-    )
+    fd = open_new(dir_fd, tmp)
     try:
         view = memoryview(data)
         while view:
@@ -344,9 +340,4 @@ def create_file(dir_fd: int, name: str, mode: int = 0o644) -> int:
         pass
     except IsADirectoryError:
         raise UnsafePath(errno.EISDIR, f"{name} is a folder") from None
-    return os.open(
-        name,
-        os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC,
-        mode,
-        dir_fd=dir_fd,
-    )
+    return open_new(dir_fd, name, mode)

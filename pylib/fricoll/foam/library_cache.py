@@ -255,12 +255,7 @@ def _open_beneath(top: Path, parts: tuple[str, ...]) -> int | None:
 def _store(env: FoamEnvironment, key_dir_fd: int, name: str, src_fd: int) -> None:
     """Copy the library from ``src_fd`` into the cache (atomic rename), then the manifest."""
     tmp = f".{name}.{os.getpid()}.{os.urandom(4).hex()}.tmp"
-    out = os.open(
-        tmp,
-        os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC,
-        0o600,
-        dir_fd=key_dir_fd,
-    )
+    out = safefs.open_new(key_dir_fd, tmp)
     h = hashlib.sha256()
     size = 0
     try:

@@ -147,18 +147,19 @@ def _plot(
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from fricoll.cli.main import _scene, dumps
+    from fricoll.api import load_scene
+    from fricoll.base.jsonout import json_safe
 
     # the embedded default scene (25 deg) is beyond mu(I)'s steady window (theta_2 = 16.9 deg):
     # compare's own default is SedFoam's avalanche, steady under both closures
-    scene = _scene(args.scene if args.scene is not None else DEFAULT_SCENE)
+    scene = load_scene(args.scene if args.scene is not None else DEFAULT_SCENE)
     factors = tuple(float(x) for x in args.depths.split(","))
     if not factors or any(not (math.isfinite(f) and f > 0) for f in factors) or 1.0 not in factors:
         raise ValueError(f"--depths {args.depths!r}: positive factors including 1")
     out = Path(args.out or f"fricoll-out/compare-{scene.name}")
     result = compare(scene, out, factors, progress=not args.quiet)
     if args.json:
-        print(dumps(result))
+        print(json.dumps(json_safe(result), indent=2))
     else:
         for r in result["runs"]:
             print(
