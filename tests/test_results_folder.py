@@ -190,3 +190,24 @@ def test_results_handed_to_the_owner(foam: FoamEnvironment, tmp_path: Path) -> N
     run(default_scene(), out, plot=False, env=foam, owner="nobody")
     with pytest.raises(FricollError, match="belongs to user nobody"):
         run(default_scene(), out, plot=False, env=foam)
+
+
+def test_cli_timeout_stops_the_solver_and_keeps_the_case(
+    foam: FoamEnvironment, tmp_path: Path
+) -> None:
+    slow = _slow_scene(tmp_path / "slow.toml", f"timeout-{os.getpid()}")
+    out = tmp_path / "out"
+    t0 = time.monotonic()
+    r = subprocess.run(
+        [str(FRICOLL), "run", str(slow), "--out", str(out), "--quiet", "--timeout", "2"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 1, r.stderr
+    assert "timed out: simpleFoam stopped after 2 s" in r.stderr and "Traceback" not in r.stderr
+    assert time.monotonic() - t0 < 60
+    (kept,) = (out / "failed").iterdir()
+    assert "Time =" in (kept / "case" / "log.simpleFoam").read_text()
+    r = subprocess.run([str(FRICOLL), "run", "--timeout", "0"], capture_output=True, text=True)
+    assert r.returncode == 2 and "--timeout 0" in r.stderr
