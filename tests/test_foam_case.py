@@ -168,3 +168,29 @@ def test_reader_binary_equals_ascii_bit_for_bit() -> None:
         assert a.shape == shape
         assert np.array_equal(a, b)
     assert np.all(read_field(base / "binary" / "nuGranular") > 0)
+
+
+def test_progress_follows_the_convergence_criterion(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The bar's length is decades of discharge change down to the tolerance plus the steady
+    checks, not the iteration limit; the monitor counts steady iterations as the C++ does."""
+    import io
+
+    from fricoll.foam.column import ConvergenceBar, SimpleMonitor
+
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    monkeypatch.setattr("sys.stderr", Tty())
+    bar = ConvergenceBar(1e-11, 3, "test")
+    assert bar.bar is not None and bar.bar.total == 14  # 11 decades + 3 checks
+    mon = SimpleMonitor(q_theory=5e-3, tolerance=1e-11, bar=bar)
+    changes = [1.0, 1e-1, 1e-3, 1e-6, 1e-12, 1e-13, 1e-12]
+    for i, c in enumerate(changes):
+        assert mon(f"fricoll: discharge {5e-3 * (1 + c)!r} relative change {c!r}") is None
+        if i == 2:
+            assert bar.bar.n == pytest.approx(3.0)
+    assert mon._steady == 3 and bar.bar.n == pytest.approx(14.0)
+    assert mon("fricoll: discharge 1e+30 relative change 1.0") is not None  # blow-up stops it
+    assert mon("fricoll: discharge nan relative change nan") is not None
+    bar.close()
