@@ -23,6 +23,7 @@ import textwrap
 import threading
 import time
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -40,6 +41,24 @@ from fricoll.foam.environment import (
 )
 from fricoll.foam.library_cache import cache_key, cached_library, ensure_library, verify
 from fricoll.foam.runner import run_app
+
+
+@contextmanager
+def _environment(overrides: dict[str, str]) -> Iterator[None]:
+    """``find_openfoam`` as it sees ``overrides`` (the variables and its cache restored)."""
+    saved = {k: os.environ.get(k) for k in overrides}
+    os.environ.update(overrides)
+    find_openfoam.cache_clear()
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        find_openfoam.cache_clear()
+
 
 pytestmark = [
     pytest.mark.openfoam,
@@ -112,18 +131,8 @@ def acct(foam: FoamEnvironment) -> Iterator[Account]:
             "FRICOLL_CACHE": str(base / "cache"),
             "FRICOLL_OPENFOAM_ENV": str(base / "openfoam-env.json"),
         }
-        saved = {k: os.environ.get(k) for k in overrides}
-        os.environ.update(overrides)
-        find_openfoam.cache_clear()
-        try:
+        with _environment(overrides):
             env = find_openfoam()
-        finally:
-            for k, v in saved.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
-            find_openfoam.cache_clear()
         assert env.account == name and env.work_root == base / "runs"
         markers = home / "markers"
         as_account_tmp = Account(name, pw.pw_uid, pw.pw_gid, base, home, env, markers)
@@ -565,19 +574,8 @@ def test_untrusted_work_root_or_cache_is_refused(acct: Account) -> None:
             "FRICOLL_OPENFOAM_ENV": str(acct.base / "openfoam-env.json"),
             var: str(folder),
         }
-        saved = {k: os.environ.get(k) for k in overrides}
-        os.environ.update(overrides)
-        find_openfoam.cache_clear()
-        try:
-            with pytest.raises(OpenFOAMNotFound) as info:
-                find_openfoam()
-        finally:
-            for k, v in saved.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
-            find_openfoam.cache_clear()
+        with _environment(overrides), pytest.raises(OpenFOAMNotFound) as info:
+            find_openfoam()
         assert named in str(info.value) and "owned by root" in str(info.value), info.value
     shutil.rmtree(bad)
     shutil.rmtree(writable)
