@@ -1,0 +1,509 @@
+"""In-process reference solver of steady unidirectional flow through a channel cross-section.
+
+The downslope velocity u(y, z) (y up from the lowest bed point, z across) of a uniform channel
+of slope theta solves, with G = rho g sin(theta) [Pa/m],
+
+    div(eta grad u) + G = 0,    eta = tau(gd, sigma')/gd,  gd = |grad u|,
+
+sigma'(y) = rho' g cos(theta) (H - y) the effective normal stress under the flat free surface at
+y = H (the 2-D form of eqs 23-24 of Ancey & Evesque 2000: the stress vector of the unidirectional
+flow is eta grad u, and the law acts on its magnitude). No slip on the bed and rough walls, zero
+shear on the free surface, on frictionless walls and on a symmetry plane.
+
+Discretisation (independent of OpenFOAM's finite volumes): continuous P1 finite elements on
+triangles. Per triangle, grad u is constant, gd = |grad u| and sigma' is taken at the centroid
+(one-point quadrature of the viscosity; the load G v is integrated exactly). The weak form
+sum_e A_e eta_e grad u . grad v = int G v is solved by Newton's method: the Jacobian of
+eta(gd) grad u is eta_s I + (eta_t - eta_s) n n^T (n = grad u/gd), with eta_s the secant and
+eta_t the tangent viscosity dtau/dgd, both from the law; a backtracking line search on the
+residual norm guards the steps from rest.
+
+Outputs: discharge Q = int u dA (exact for P1), u at nodes and cell centroids, and the
+boundary shear forces per unit length: the reactions of the assembled equations at the no-slip
+nodes (the consistent boundary flux), split between bed and walls by the half lengths of the
+adjacent no-slip edges. Since the P1 basis sums to one, the reactions add up to the weight's
+downslope component G A up to the Newton residual, which is driven to round-off.
+
+The law is any object with ``viscosities(gd, sigma) -> (secant, tangent)`` in Pa s:
+:class:`NewtonianLaw`, :class:`BinghamLaw` and :class:`SceneLaw` (an adapter for
+:class:`fricoll.core.local_law.LocalLaw`, the law of the OpenFOAM source) are provided.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from fricoll.core.local_law import LocalLaw
+from fricoll.core.reference import graded_faces
+from fricoll.core.scene import Scene
+from fricoll.core.theory import FloatArray
+
+TAGS = ("bed", "wall", "surface", "symmetry")  #: boundary edge tags
+SIDEWALLS = ("rough", "frictionless")
+NEWTON_TOLERANCE = 1e-12  #: stop when max|du| <= this times max|u|
+NEWTON_MAX_ITERATIONS = 200
+_LINE_SEARCH_HALVINGS = 40  #: regula falsi steps of the line search
+
+
+# --- laws ------------------------------------------------------------------------------------
+
+
+class ViscosityLaw(Protocol):
+    """A shear law: secant tau/gd, tangent dtau/dgd [Pa s] at gd [1/s] and sigma' [Pa]."""
+
+    def viscosities(self, gd: FloatArray, sigma: FloatArray) -> tuple[FloatArray, FloatArray]: ...
+
+
+@dataclass(frozen=True)
+class NewtonianLaw:
+    """tau = mu gd."""
+
+    viscosity: float  #: mu [Pa s]
+
+    def __post_init__(self) -> None:
+        if not (self.viscosity > 0 and math.isfinite(self.viscosity)):
+            raise ValueError(f"viscosity = {self.viscosity!r} Pa s: must be finite and > 0")
+
+    def viscosities(self, gd: FloatArray, sigma: FloatArray) -> tuple[FloatArray, FloatArray]:
+        v = np.full(np.shape(gd), self.viscosity)
+        return v, v
+
+
+@dataclass(frozen=True)
+class BinghamLaw:
+    """Regularised Bingham: tau = tau_y gd/sqrt(gd^2 + gd_r^2) + mu gd (-> tau_y + mu gd)."""
+
+    yield_stress: float  #: tau_y [Pa]
+    viscosity: float  #: mu [Pa s]
+    regularization: float  #: gd_r [1/s]
+
+    def __post_init__(self) -> None:
+        if not (self.yield_stress >= 0 and math.isfinite(self.yield_stress)):
+            raise ValueError(f"yield_stress = {self.yield_stress!r} Pa: must be finite and >= 0")
+        if not (self.viscosity > 0 and math.isfinite(self.viscosity)):
+            raise ValueError(f"viscosity = {self.viscosity!r} Pa s: must be finite and > 0")
+        if not (self.regularization > 0 and math.isfinite(self.regularization)):
+            raise ValueError(
+                f"regularization = {self.regularization!r} 1/s: must be finite and > 0"
+            )
+
+    def viscosities(self, gd: FloatArray, sigma: FloatArray) -> tuple[FloatArray, FloatArray]:
+        r2 = gd**2 + self.regularization**2
+        r = np.sqrt(r2)
+        secant = self.yield_stress / r + self.viscosity
+        tangent = self.yield_stress * self.regularization**2 / (r2 * r) + self.viscosity
+        return secant, tangent
+
+
+@dataclass(frozen=True)
+class SceneLaw:
+    """The scene's local law (:class:`LocalLaw`, regularised and capped as the C++), in Pa s.
+
+    ``fluid``: add the interstitial fluid's viscosity (as the OpenFOAM case does); without it
+    the law is that of eqs (30)-(31).
+    """
+
+    law: LocalLaw
+    fluid: bool = True
+
+    def viscosities(self, gd: FloatArray, sigma: FloatArray) -> tuple[FloatArray, FloatArray]:
+        nu_s, nu_t = self.law.viscosities(gd, sigma)
+        nf = self.law.nu_fluid if self.fluid else 0.0
+        return self.law.rho * (nu_s + nf), self.law.rho * (nu_t + nf)
+
+
+@dataclass(frozen=True)
+class Loading:
+    """Body force and overburden of the uniform channel."""
+
+    G: float  #: rho g sin(theta) [Pa/m]
+    overburden_gradient: float  #: rho' g cos(theta) [Pa/m]
+    depth: float  #: H, free-surface height above the lowest bed point [m]
+
+    def sigma_eff(self, y: ArrayLike) -> FloatArray:
+        """sigma'(y) = rho' g cos(theta) (H - y) [Pa]."""
+        return self.overburden_gradient * np.maximum(self.depth - np.asarray(y, dtype=float), 0.0)
+
+
+def scene_loading(scene: Scene) -> Loading:
+    """G, rho' g cos(theta) and the depth of a scene."""
+    m, c = scene.material, scene.channel
+    return Loading(
+        G=m.mixture_density * c.gravity * math.sin(c.theta),
+        overburden_gradient=m.buoyant_density * c.gravity * math.cos(c.theta),
+        depth=c.depth,
+    )
+
+
+# --- meshes ----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SectionMesh:
+    """A triangulation of the section: points (z, y) [m], triangles, tagged boundary edges."""
+
+    points: FloatArray  #: (n, 2): z across, y up [m]
+    triangles: np.ndarray  #: (m, 3) node indices, counter-clockwise
+    edges: np.ndarray  #: (k, 2) node indices of the boundary edges
+    tags: tuple[str, ...]  #: one of TAGS per boundary edge
+
+    def __post_init__(self) -> None:
+        p = np.asarray(self.points, dtype=float)
+        t = np.asarray(self.triangles, dtype=np.int64)
+        e = np.asarray(self.edges, dtype=np.int64)
+        if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] < 3:
+            raise ValueError(f"points: shape {p.shape}, expected (n >= 3, 2) of (z, y)")
+        if t.ndim != 2 or t.shape[1] != 3 or t.size == 0:
+            raise ValueError(f"triangles: shape {t.shape}, expected (m >= 1, 3)")
+        if e.ndim != 2 or e.shape[1] != 2 or len(self.tags) != e.shape[0]:
+            raise ValueError(f"edges: shape {e.shape} with {len(self.tags)} tags; one tag an edge")
+        for arr, name in ((t, "triangles"), (e, "edges")):
+            if arr.min() < 0 or arr.max() >= p.shape[0]:
+                raise ValueError(f"{name}: node index outside 0..{p.shape[0] - 1}")
+        bad = sorted(set(self.tags) - set(TAGS))
+        if bad:
+            raise ValueError(f"tags: {bad} not among {TAGS}")
+        a = _signed_areas(p, t)
+        if np.any(a == 0):
+            raise ValueError(f"triangles: {int(np.sum(a == 0))} of zero area")
+        t = np.where((a < 0)[:, None], t[:, [0, 2, 1]], t)  # orient counter-clockwise
+        object.__setattr__(self, "points", p)
+        object.__setattr__(self, "triangles", t)
+        object.__setattr__(self, "edges", e)
+
+    @property
+    def areas(self) -> FloatArray:
+        return _signed_areas(self.points, self.triangles)
+
+    @property
+    def area(self) -> float:
+        return float(np.sum(self.areas))
+
+    @property
+    def centroids(self) -> FloatArray:
+        return self.points[self.triangles].mean(axis=1)
+
+
+def _signed_areas(p: FloatArray, t: np.ndarray) -> FloatArray:
+    a, b, c = p[t[:, 0]], p[t[:, 1]], p[t[:, 2]]
+    return 0.5 * (
+        (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])
+    )
+
+
+def _mapped_grid(
+    s_faces: FloatArray, y_faces: FloatArray, z_of, left: str, right: str
+) -> SectionMesh:
+    """Structured triangles of the map (s, y) -> (z_of(s, y), y), quads cut along alternating
+    diagonals (a union-jack-free pattern that keeps the mesh close to symmetric)."""
+    ns, ny = s_faces.size, y_faces.size
+    S, Y = np.meshgrid(s_faces, y_faces)  # (ny, ns)
+    pts = np.column_stack([z_of(S, Y).ravel(), Y.ravel()])
+    idx = np.arange(ns * ny).reshape(ny, ns)
+    a, b = idx[:-1, :-1], idx[:-1, 1:]
+    c, d = idx[1:, 1:], idx[1:, :-1]
+    flip = ((np.arange(ns - 1)[None, :] + np.arange(ny - 1)[:, None]) % 2).astype(bool)
+    t1 = np.where(flip[..., None], np.stack([a, b, d], -1), np.stack([a, b, c], -1))
+    t2 = np.where(flip[..., None], np.stack([b, c, d], -1), np.stack([a, c, d], -1))
+    tris = np.concatenate([t1.reshape(-1, 3), t2.reshape(-1, 3)])
+    edges, tags = [], []
+    for row, tag in ((idx[0], "bed"), (idx[-1], "surface"), (idx[:, 0], left), (idx[:, -1], right)):
+        edges.append(np.column_stack([row[:-1], row[1:]]))
+        tags += [tag] * (row.size - 1)
+    return SectionMesh(pts, tris, np.concatenate(edges), tuple(tags))
+
+
+def _check_cells(name: str, n: int) -> None:
+    if not (isinstance(n, int) and n >= 1):
+        raise ValueError(f"{name} = {n!r}: must be an integer >= 1")
+
+
+def wall_graded(length: float, cells: int, wall_ratio: float) -> FloatArray:
+    """Faces on [0, length], geometric sizes with first/last = wall_ratio (< 1: fine at 0)."""
+    _check_cells("cells", cells)
+    if cells == 1:
+        return np.array([0.0, length])
+    return graded_faces(length, cells, 1.0 / wall_ratio)
+
+
+def rectangle_mesh(
+    width: float,
+    depth: float,
+    cells_z: int,
+    cells_y: int,
+    surface_grading: float = 1.0,
+    wall_grading: float = 1.0,
+    half: bool = False,
+) -> SectionMesh:
+    """Rectangle z in [-W/2, W/2], y in [0, h]; ``half``: z in [-W/2, 0], symmetry plane at 0.
+
+    ``surface_grading``: last/first cell height in y (< 1 refines towards the surface, as the
+    1-D column's grading); ``wall_grading``: wall cell width / centre cell width (< 1 refines
+    towards the walls); ``cells_z`` counts the cells of the (half) width meshed.
+    """
+    return trapezoid_mesh(width, depth, 90.0, cells_z, cells_y, surface_grading, wall_grading, half)
+
+
+def trapezoid_mesh(
+    bed_width: float,
+    depth: float,
+    bank_angle: float,
+    cells_z: int,
+    cells_y: int,
+    surface_grading: float = 1.0,
+    wall_grading: float = 1.0,
+    half: bool = False,
+) -> SectionMesh:
+    """Trapezoid: flat bed of ``bed_width`` [m], banks at ``bank_angle`` degrees from the
+    horizontal (90: a rectangle), free surface at ``depth``; z = 0 on the centreline."""
+    for name, v in (("bed_width", bed_width), ("depth", depth)):
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError(f"{name} = {v!r} m: must be finite and > 0")
+    if not (0.0 < bank_angle <= 90.0):
+        raise ValueError(f"bank_angle = {bank_angle!r} degrees: must lie in (0, 90]")
+    _check_cells("cells_z", cells_z)
+    _check_cells("cells_y", cells_y)
+    cot = 0.0 if bank_angle == 90.0 else 1.0 / math.tan(math.radians(bank_angle))
+    y_faces = (
+        graded_faces(depth, cells_y, surface_grading) if cells_y > 1 else np.array([0.0, depth])
+    )
+    if half:
+        s = wall_graded(1.0, cells_z, wall_grading) - 1.0  # s in [-1, 0]
+        right = "symmetry"
+    else:
+        if cells_z % 2:
+            raise ValueError(f"cells_z = {cells_z}: must be even for the full width")
+        left_half = wall_graded(1.0, cells_z // 2, wall_grading) - 1.0
+        s = np.concatenate([left_half, -left_half[-2::-1]])
+        right = "wall"
+
+    def z_of(S: FloatArray, Y: FloatArray) -> FloatArray:
+        return S * (0.5 * bed_width + Y * cot)
+
+    return _mapped_grid(s, y_faces, z_of, "wall", right)
+
+
+# --- solver ----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SectionSolution:
+    """Steady velocity of a cross-section and its integrals (SI units, per unit length)."""
+
+    mesh: SectionMesh
+    u: FloatArray  #: nodal velocities [m/s]
+    shear_rate: FloatArray  #: |grad u| per triangle [1/s]
+    discharge: float  #: Q = int u dA [m^3/s]
+    area: float  #: A [m^2]
+    weight: float  #: G A, downslope weight per unit length [N/m]
+    bed_force: float  #: shear force on the bed per unit length [N/m]
+    wall_force: float  #: shear force on the walls per unit length [N/m]
+    iterations: int
+    residual: float  #: max |free-node residual| / (G A / nodes) [-]
+    wall_time_s: float
+    converged: bool
+    edge_forces: FloatArray = field(repr=False)  #: shear force on each boundary edge [N/m]
+
+    @property
+    def u_cells(self) -> FloatArray:
+        """u at the triangle centroids [m/s] (mean of the three nodes)."""
+        return self.u[self.mesh.triangles].mean(axis=1)
+
+    @property
+    def force_balance_rel_error(self) -> float:
+        """|bed + wall - G A|/(G A) [-]."""
+        return abs(self.bed_force + self.wall_force - self.weight) / self.weight
+
+    @property
+    def wall_load_share(self) -> float:
+        """Fraction of the weight's downslope component carried by the walls [-]."""
+        return self.wall_force / (self.bed_force + self.wall_force)
+
+    def velocity_at(self, z: ArrayLike, y: ArrayLike) -> FloatArray:
+        """P1 interpolation of u at points (z, y) [m/s]; NaN outside the mesh."""
+        zz, yy = np.broadcast_arrays(np.asarray(z, dtype=float), np.asarray(y, dtype=float))
+        q = np.column_stack([zz.ravel(), yy.ravel()])
+        p = self.mesh.points[self.mesh.triangles]  # (m, 3, 2)
+        out = np.full(q.shape[0], np.nan)
+        a, b, c = p[:, 0], p[:, 1], p[:, 2]
+        det = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])
+        scale = 1e-12 * float(np.max(np.abs(self.mesh.points)))
+        for i, (qz, qy) in enumerate(q):
+            l1 = ((qz - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (qy - a[:, 1])) / det
+            l2 = ((b[:, 0] - a[:, 0]) * (qy - a[:, 1]) - (qz - a[:, 0]) * (b[:, 1] - a[:, 1])) / det
+            l0 = 1.0 - l1 - l2
+            inside = np.flatnonzero((l0 >= -scale) & (l1 >= -scale) & (l2 >= -scale))
+            if inside.size:
+                j = inside[0]
+                uu = self.u[self.mesh.triangles[j]]
+                out[i] = l0[j] * uu[0] + l1[j] * uu[1] + l2[j] * uu[2]
+        return out.reshape(zz.shape)
+
+
+def _gradients(mesh: SectionMesh) -> FloatArray:
+    """(m, 3, 2) gradients of the three P1 basis functions of each triangle [1/m]."""
+    p = mesh.points[mesh.triangles]
+    two_a = 2.0 * mesh.areas
+    z, y = p[..., 0], p[..., 1]
+    gz = np.stack([y[:, 1] - y[:, 2], y[:, 2] - y[:, 0], y[:, 0] - y[:, 1]], -1) / two_a[:, None]
+    gy = np.stack([z[:, 2] - z[:, 1], z[:, 0] - z[:, 2], z[:, 1] - z[:, 0]], -1) / two_a[:, None]
+    return np.stack([gz, gy], -1)
+
+
+def _line_search(state, u: FloatArray, du: FloatArray, r0: FloatArray, free: np.ndarray):
+    """Step length along the Newton direction: the minimum of the energy on the line.
+
+    The residual is the gradient of the convex energy sum_e A_e Phi(gd_e) - f . u
+    (Phi' = tau, monotone laws), so phi'(s) = du . r(u + s du) increases with s and its root is
+    the energy minimum along du. Take s = 1 when phi'(1) <= 0.1 |phi'(0)| (the usual Newton
+    step), else regula falsi (Illinois) on (0, 1) until |phi'(s)| <= 0.1 |phi'(0)|.
+    """
+    d0 = float(du[free] @ r0[free])
+    st = state(u + du)
+    d1 = float(du[free] @ st[0][free])
+    if not np.isfinite(d1):
+        d1 = math.inf
+    if d0 >= 0 or d1 <= 0.1 * abs(d0):
+        return 1.0, st
+    a, fa, b, fb = 0.0, d0, 1.0, d1
+    side = 0
+    for _ in range(_LINE_SEARCH_HALVINGS):
+        s = 0.5 * (a + b) if not np.isfinite(fb) else (a * fb - b * fa) / (fb - fa)
+        st = state(u + s * du)
+        fs = float(du[free] @ st[0][free])
+        if abs(fs) <= 0.1 * abs(d0):
+            break
+        if fs < 0:
+            a, fa = s, fs
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            b, fb = s, fs
+            if side == 1:
+                fa *= 0.5
+            side = 1
+    return s, st
+
+
+def solve_section(
+    mesh: SectionMesh,
+    law: ViscosityLaw,
+    loading: Loading,
+    sidewall: str = "rough",
+    initial: ArrayLike | None = None,
+    tolerance: float = NEWTON_TOLERANCE,
+    max_iterations: int = NEWTON_MAX_ITERATIONS,
+) -> SectionSolution:
+    """Newton solve of the P1 equations of the section (module docstring).
+
+    ``sidewall``: "rough" (no slip on "wall" edges) or "frictionless" (zero shear there); the
+    bed is always no slip, "surface" and "symmetry" edges always shear free. ``initial``: nodal
+    velocities to start from (default rest). Raises RuntimeError when Newton does not converge.
+    """
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import spsolve
+
+    if sidewall not in SIDEWALLS:
+        raise ValueError(f"sidewall = {sidewall!r}: must be one of {SIDEWALLS}")
+    t0 = time.perf_counter()
+    n = mesh.points.shape[0]
+    tri = mesh.triangles
+    areas = mesh.areas
+    grads = _gradients(mesh)
+    sig = loading.sigma_eff(mesh.centroids[:, 1])
+    load = np.zeros(n)
+    np.add.at(load, tri.ravel(), np.repeat(loading.G * areas / 3.0, 3))
+    weight = loading.G * float(np.sum(areas))
+
+    no_slip_tags = {"bed"} | ({"wall"} if sidewall == "rough" else set())
+    ns_edge = np.array([t in no_slip_tags for t in mesh.tags], dtype=bool)
+    fixed = np.zeros(n, dtype=bool)
+    fixed[mesh.edges[ns_edge].ravel()] = True
+    if not fixed.any():
+        raise ValueError("the mesh has no no-slip edge: the velocity is not determined")
+    free = np.flatnonzero(~fixed)
+
+    rows = np.repeat(tri, 3, axis=1).ravel()
+    cols = np.tile(tri, (1, 3)).ravel()
+    BtB = np.einsum("eik,ejk->eij", grads, grads)  # (m, 3, 3)
+
+    u = np.zeros(n) if initial is None else np.array(initial, dtype=float)
+    u[fixed] = 0.0
+
+    def state(v: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        g = np.einsum("eik,ei->ek", grads, v[tri])  # grad u per triangle
+        gd = np.sqrt(np.sum(g * g, axis=1))
+        eta_s, eta_t = law.viscosities(gd, sig)
+        flux = (areas * eta_s)[:, None] * g
+        r = np.zeros(n)
+        np.add.at(r, tri.ravel(), np.einsum("eik,ek->ei", grads, flux).ravel())
+        return r - load, g, gd, eta_t - eta_s
+
+    r, g, gd, deta = state(u)
+    scale = weight / n
+    rnorm = float(np.max(np.abs(r[free])))
+    iterations = 0
+    converged = False
+    for it in range(1, max_iterations + 1):
+        iterations = it
+        eta_s, _ = law.viscosities(gd, sig)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            c = np.where(gd > 0, deta / gd**2, 0.0)
+        Bg = np.einsum("eik,ek->ei", grads, g)
+        ke = (areas * eta_s)[:, None, None] * BtB + (areas * c)[:, None, None] * (
+            Bg[:, :, None] * Bg[:, None, :]
+        )
+        K = sp.csr_matrix((ke.ravel(), (rows, cols)), shape=(n, n))[free][:, free]
+        du = np.zeros(n)
+        du[free] = spsolve(K.tocsc(), -r[free])
+        step, trial_state = _line_search(state, u, du, r, free)
+        r_t, g_t, gd_t, deta_t = trial_state
+        trial = u + step * du
+        rn_t = float(np.max(np.abs(r_t[free])))
+        u, r, g, gd, deta, rnorm = trial, r_t, g_t, gd_t, deta_t, rn_t
+        change = step * float(np.max(np.abs(du))) / max(float(np.max(np.abs(u))), 1e-300)
+        if change <= tolerance or rnorm <= 1e-14 * scale:
+            converged = True
+            break
+    if not converged:
+        raise RuntimeError(
+            f"section solve ({n} nodes, {tri.shape[0]} triangles) did not converge in "
+            f"{max_iterations} Newton iterations (residual {rnorm / scale:.3g})"
+        )
+
+    # boundary shear forces: minus the reactions at the no-slip nodes, split over their edges
+    react = -r
+    e = mesh.edges[ns_edge]
+    lengths = np.linalg.norm(mesh.points[e[:, 1]] - mesh.points[e[:, 0]], axis=1)
+    node_len = np.zeros(n)
+    np.add.at(node_len, e.ravel(), np.repeat(0.5 * lengths, 2))
+    per_edge = np.zeros(mesh.edges.shape[0])
+    per_edge[ns_edge] = (0.5 * lengths) * (
+        react[e[:, 0]] / node_len[e[:, 0]] + react[e[:, 1]] / node_len[e[:, 1]]
+    )
+    tags = np.array(mesh.tags)
+    bed_force = float(np.sum(per_edge[tags == "bed"]))
+    wall_force = float(np.sum(per_edge[tags == "wall"]))
+    discharge = float(np.sum(areas * u[tri].mean(axis=1)))
+    return SectionSolution(
+        mesh=mesh,
+        u=u,
+        shear_rate=gd,
+        discharge=discharge,
+        area=float(np.sum(areas)),
+        weight=weight,
+        bed_force=bed_force,
+        wall_force=wall_force,
+        iterations=iterations,
+        residual=rnorm / scale,
+        wall_time_s=time.perf_counter() - t0,
+        converged=converged,
+        edge_forces=per_edge,
+    )
