@@ -194,3 +194,23 @@ def test_progress_follows_the_convergence_criterion(monkeypatch: pytest.MonkeyPa
     assert mon("fricoll: discharge 1e+30 relative change 1.0") is not None  # blow-up stops it
     assert mon("fricoll: discharge nan relative change nan") is not None
     bar.close()
+
+
+def test_verification_closures_reach_the_dictionary(tmp_path: Path) -> None:
+    """newtonian/bingham: same C++ and fvOptions, their values in sceneValues, no fluid nu."""
+    d = default_scene().to_dict()
+    d["model"] = {"closure": "bingham", "viscosity": 2.5, "yield_stress": 3.0}
+    bingham = write_case(parse_scene(d), tmp_path / "b")
+    default = write_case(default_scene(), tmp_path / "d")
+    assert _coded_entries(bingham) == _coded_entries(default)
+    for name in ("system/fvOptions", "system/granularStressCode", "constant/transportProperties"):
+        assert (bingham / name).read_text() == (default / name).read_text(), name
+    v = _values(bingham)
+    assert v["closure"] == "bingham" and v["closureViscosity"] == 2.5 and v["yieldStress"] == 3.0
+    assert v["fluidKinematicViscosity"] == 0  # the closure's viscosity is the whole stress
+    g = _values(default)
+    assert g["closureViscosity"] == 0 and g["yieldStress"] == 0
+    assert g["fluidKinematicViscosity"] > 0
+    d["model"] = {"closure": "newtonian", "viscosity": 2.5}
+    v = _values(write_case(parse_scene(d), tmp_path / "n"))
+    assert v["closure"] == "newtonian" and v["yieldStress"] == 0

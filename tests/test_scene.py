@@ -449,7 +449,7 @@ def test_wall_restitution_one_would_leave_no_layer_energy_sink() -> None:
 @pytest.mark.parametrize(
     ("table", "key", "options"),
     [
-        ("model", "closure", "frictional-collisional | mu-i"),
+        ("model", "closure", "frictional-collisional | mu-i | newtonian | bingham"),
         ("boundary_layer", "radial_distribution", "carnahan-starling | lun-savage"),
         ("solver", "linearization", "newton | picard"),
         ("solver", "initial", "rest | theory | twice-theory"),
@@ -796,3 +796,73 @@ def test_with_values_changes_dotted_keys() -> None:
     for bad in ("slope", "channel.", "channel.slope.deg"):
         with pytest.raises(SceneError, match=re.escape("allowed 'name' or 'table.key'")):
             s.with_values({bad: 26.0})
+
+
+# --- the verification closures (issue 7) --------------------------------------------------
+# base(): rho = 1900 kg/m^3, slope 25 deg, depth from base(); bed stress rho g sin(theta) h
+
+
+def _bed_stress(d: dict[str, Any]) -> float:
+    c = d["channel"]
+    return 1900.0 * 9.81 * math.sin(math.radians(c["slope"])) * c["depth"]
+
+
+def _viscous(closure: str, **model: Any) -> dict[str, Any]:
+    d = copy.deepcopy(base())
+    d["model"] = {"closure": closure, **model}  # no A, C: not required
+    return d
+
+
+def test_newtonian_needs_only_viscosity() -> None:
+    s = parse_scene(_viscous("newtonian", viscosity=2.0))
+    assert s.model.viscosity == 2.0 and s.model.yield_stress is None
+    assert "viscosity" in s.to_dict()["model"] and "yield_stress" not in s.to_dict()["model"]
+    assert s.warnings == ()  # no Coulomb-number or thin-flow warnings of the granular law
+    p = one(_viscous("newtonian"))
+    assert "[model] viscosity: missing" in p and "'newtonian'" in p
+
+
+def test_newtonian_ignores_the_steady_window() -> None:
+    # 5 deg is far below theta1 = 15.3 deg of the granular law: a viscous film still flows
+    s = parse_scene({**_viscous("newtonian", viscosity=1.0), "channel": {**base()["channel"]}})
+    low = s.replace(channel={"slope": 5.0})
+    assert low.channel.slope == 5.0
+
+
+def test_bingham_keys_and_rigid_layer() -> None:
+    d = _viscous("bingham", viscosity=1.0)
+    p = one(d)
+    assert "[model] yield_stress: missing" in p
+    tau0 = _bed_stress(d)
+    assert parse_scene(_viscous("bingham", viscosity=1.0, yield_stress=0.9 * tau0))
+    p = one(_viscous("bingham", viscosity=1.0, yield_stress=tau0 * 1.01))
+    assert "[model] yield_stress" in p and "rigid" in p
+    assert numbers(p.split("allowed")[1])[0] == pytest.approx(tau0, rel=1e-5)
+    for bad_value, allowed in ((-1.0, "[1e-09, 1e+06] Pa"), (2e6, "0 or [1e-09"), (1e-300, "0 or")):
+        assert allowed in one(_viscous("bingham", viscosity=1.0, yield_stress=bad_value))
+    assert "[1e-07, 1e+06] Pa s" in one(_viscous("newtonian", viscosity=0.0))
+
+
+@pytest.mark.parametrize(
+    ("closure", "key"),
+    [
+        ("frictional-collisional", "viscosity"),
+        ("mu-i", "viscosity"),
+        ("frictional-collisional", "yield_stress"),
+        ("newtonian", "yield_stress"),
+    ],
+)
+def test_verification_keys_rejected_elsewhere(closure: str, key: str) -> None:
+    d = with_("model", closure=closure, **{key: 1.0})
+    if closure == "newtonian":
+        d["model"]["viscosity"] = 1.0
+    if closure == "mu-i":
+        d["channel"]["slope"] = 13.0  # inside the mu(I) window
+    p = one(d)
+    assert f"[model] {key} = 1.0" in p and "only with [model] closure" in p
+
+
+def test_shipped_scenes_keep_their_keys() -> None:
+    for path in sorted(SCENES.glob("*.toml")):
+        model = load_scene(path).to_dict()["model"]
+        assert "viscosity" not in model and "yield_stress" not in model

@@ -38,6 +38,12 @@ SCENES = Path(__file__).resolve().parents[1] / "scenes"
 BASES: dict[str, dict[str, Any]] = {
     p.stem: tomllib.loads(p.read_text()) for p in sorted(SCENES.glob("*.toml"))
 }
+#: a verification closure beside the shipped scenes: the bingham keys and the rigid-layer check
+BASES["bingham-film"] = {
+    **BASES["glass-beads-water"],
+    "name": "bingham-film",
+    "model": {"closure": "bingham", "viscosity": 1.0, "yield_stress": 50.0},
+}
 _CLASSES = (Material, Model, Channel, BoundaryLayer, Mesh, Solver)
 #: (table or None for the top level, key): every key of every table, the name, the tables
 KEYS: list[tuple[str | None, str]] = [
@@ -53,6 +59,9 @@ CODE = coded_source()
 NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?(?:nan|inf)", re.I)
 #: every scalar dictionary number of a valid scene lies within these magnitudes
 MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-200, 1e200
+#: entries that are exactly 0 where the closure does not use them (the verification closures'
+#: viscosity and yield stress; the fluid viscosity under newtonian and bingham)
+ZERO_WHEN_UNUSED = ("closureViscosity", "yieldStress", "fluidKinematicViscosity")
 PER_KEY = settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
 
 
@@ -135,8 +144,10 @@ def _check_case_numbers(scene: Scene) -> None:
         if re.fullmatch(NUMBER, text.strip()):  # a scalar: finite and representable
             x = float(text)
             assert math.isfinite(x), (name, text)
-            assert MIN_MAGNITUDE <= abs(x) <= MAX_MAGNITUDE or (
-                name in ("cells", "maxIterations", "dischargeChecks") and x >= 1
+            assert (
+                MIN_MAGNITUDE <= abs(x) <= MAX_MAGNITUDE
+                or (name in ("cells", "maxIterations", "dischargeChecks") and x >= 1)
+                or (name in ZERO_WHEN_UNUSED and x == 0.0)
             ), (name, text)
         for tok in tokens:  # vectors and lists (downslopeGravity, initialVelocity)
             x = float(tok)

@@ -17,7 +17,12 @@ Description
         tau = mu(I) P, mu(I) = muS + (mu2 - muS)/(I0/I + 1),
         I = gammaDot d/sqrt(P/rhoP), P = sigma'.
 
-    The rate-independent (Coulomb) part is regularised,
+    newtonian and bingham (verification closures with exact 1-D films)
+        tau = tauY gammaDot/sqrt(gammaDot^2 + gammaDotReg^2) + eta gammaDot,
+        tauY = yieldStress (bingham; 0 for newtonian), eta = viscosity. The
+        case's fluid viscosity is 0 for them: eta is the whole stress.
+
+    The rate-independent (Coulomb, yield) part is regularised,
         gammaDot -> gammaDot/sqrt(gammaDot^2 + gammaDotReg^2) in k sigma' and
         muS P, so the viscosity stays finite where the shear rate vanishes, and
     the kinematic granular viscosity is capped at nuMax.
@@ -27,7 +32,7 @@ Usage
     same for every scene, so one compiled library serves them all):
     \table
         Property            | Description                      | Required
-        closure             | frictionalCollisional or muI      | yes
+        closure             | frictionalCollisional, muI, newtonian or bingham | yes
         linearization       | newton (tangent) or picard (secant) | yes
         mixtureDensity      | rho [kg/m^3]                     | yes
         buoyantDensity      | rho' = phi (rhoP - rhoF) [kg/m^3]  | yes
@@ -41,6 +46,8 @@ Usage
         frictionCoefficient | k [-]                            | frictionalCollisional
         collisionalCoefficient | B = 1/A^2 [-]                 | frictionalCollisional
         muS, mu2, I0        | mu(I) constants [-]              | muI
+        viscosity           | eta [Pa s]                       | newtonian, bingham
+        yieldStress         | tauY >= 0 [Pa]                   | bingham
         shearRateFloor      | gammaDotReg [1/s]                | yes
         viscosityCap        | nuMax [m^2/s]                    | yes
     \endtable
@@ -58,6 +65,7 @@ namespace fricoll
 struct StressLaw
 {
     bool muI;           //- true: mu(I); false: frictional-collisional
+    bool viscoplastic;  //- true: newtonian or bingham (then muI is false)
     bool newton;        //- tangent (Newton) or secant (Picard) viscosity
     scalar rho;         //- mixture density [kg/m^3]
     scalar rhoB;        //- buoyant density [kg/m^3]
@@ -71,6 +79,8 @@ struct StressLaw
     scalar k;           //- friction coefficient [-]
     scalar B;           //- collisional coefficient 1/A^2 [-]
     scalar muS, mu2, I0;
+    scalar etaK;        //- eta/rho [m^2/s] (newtonian, bingham)
+    scalar tauYK;       //- tauY/rho [m^2/s^2] (bingham)
     scalar gdReg;       //- shear-rate floor [1/s]
     scalar nuMax;       //- viscosity cap [m^2/s]
     vector flowDirection; //- unit vector down the slope
@@ -90,13 +100,19 @@ struct StressLaw
     explicit StressLaw(const dictionary& dict)
     {
         const word closure(dict.get<word>("closure"));
-        if (closure != "frictionalCollisional" && closure != "muI")
+        if
+        (
+            closure != "frictionalCollisional" && closure != "muI"
+         && closure != "newtonian" && closure != "bingham"
+        )
         {
             FatalIOErrorInFunction(dict)
                 << "entry 'closure' = " << closure
-                << ": use frictionalCollisional or muI" << exit(FatalIOError);
+                << ": use frictionalCollisional, muI, newtonian or bingham"
+                << exit(FatalIOError);
         }
         muI = (closure == "muI");
+        viscoplastic = (closure == "newtonian" || closure == "bingham");
         const word lin(dict.get<word>("linearization"));
         if (lin != "newton" && lin != "picard")
         {
@@ -125,8 +141,23 @@ struct StressLaw
         flowDirection /= mag(flowDirection);
         gdReg = positive(dict, "shearRateFloor");
         nuMax = positive(dict, "viscosityCap");
-        k = B = muS = mu2 = I0 = 0;
-        if (muI)
+        k = B = muS = mu2 = I0 = etaK = tauYK = 0;
+        if (viscoplastic)
+        {
+            etaK = positive(dict, "viscosity")/rho;
+            if (closure == "bingham")
+            {
+                const scalar tauY = dict.get<scalar>("yieldStress");
+                if (!(tauY >= 0))
+                {
+                    FatalIOErrorInFunction(dict)
+                        << "entry 'yieldStress' = " << tauY << " must be >= 0"
+                        << exit(FatalIOError);
+                }
+                tauYK = tauY/rho;
+            }
+        }
+        else if (muI)
         {
             muS = positive(dict, "muS");
             mu2 = positive(dict, "mu2");
@@ -154,6 +185,19 @@ struct StressLaw
         const scalar r2 = gd*gd + gdReg*gdReg;
         const scalar r = Foam::sqrt(r2);
         scalar tauOverGd = 0, dTau = 0;
+        if (viscoplastic)
+        {
+            // kinematic: tauOverGd/rho = tauY/(rho r) + eta/rho
+            nuS = tauYK/r + etaK;
+            nuT = newton ? tauYK*gdReg*gdReg/(r2*r) + etaK : nuS;
+            if (nuS > nuMax)
+            {
+                nuS = nuMax;
+                nuT = nuMax;
+            }
+            nuT = min(nuT, nuMax);
+            return;
+        }
         if (muI)
         {
             // P = sig; gd0 = I0 sqrt(P/rhoP)/d is the rate where I = I0

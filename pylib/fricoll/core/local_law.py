@@ -12,6 +12,10 @@ gd^2 = g R cos(theta)(tan(theta) - k rho'/rho)/(B (h - y)^2) = V^2/(h - y)^2 wit
 
 mu(I): tau = P (mu_s gd/sqrt(gd^2 + gd_r^2) + (mu_2 - mu_s) gd/(gd_0 + gd)),
 gd_0 = I_0 sqrt(P/rho_p)/d, P = sigma'.
+
+newtonian: tau = eta gd; bingham: tau = tau_y gd/sqrt(gd^2 + gd_r^2) + eta gd (the yield
+stress regularised as the Coulomb part). For both the fluid viscosity is left out (nu_fluid = 0,
+and 0 in the case's transportProperties): the closure's eta is the whole viscous stress.
 """
 
 from __future__ import annotations
@@ -22,9 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from fricoll.core.numerics import shear_rate_floor
+from fricoll.core.numerics import shear_rate_floor, viscosity_cap
 from fricoll.core.reference import reference
-from fricoll.core.scene import Scene
+from fricoll.core.scene import VISCOUS_CLOSURES, Scene
 from fricoll.core.theory import FloatArray
 
 
@@ -48,12 +52,16 @@ class LocalLaw:
     I_0: float
     gd_reg: float  #: shear-rate floor [1/s]
     nu_max: float  #: kinematic viscosity cap [m^2/s]
-    nu_fluid: float  #: mu/rho [m^2/s]
+    nu_fluid: float  #: mu/rho [m^2/s] (0 for newtonian, bingham)
+    viscous: bool = False  #: newtonian or bingham
+    eta_k: float = 0.0  #: eta/rho [m^2/s] (newtonian, bingham)
+    tau_y_k: float = 0.0  #: tau_y/rho [m^2/s^2] (bingham)
 
     @classmethod
     def from_scene(cls, scene: Scene) -> LocalLaw:
-        m, c, mod, s = scene.material, scene.channel, scene.model, scene.solver
+        m, c, mod = scene.material, scene.channel, scene.model
         ref = reference(scene)
+        viscous = mod.closure in VISCOUS_CLOSURES
         return cls(
             mu_i=mod.closure == "mu-i",
             rho=m.mixture_density,
@@ -70,8 +78,13 @@ class LocalLaw:
             mu_2=mod.mu_2,
             I_0=mod.I_0,
             gd_reg=shear_rate_floor(scene, ref),
-            nu_max=s.viscosity_cap * ref.bed_viscosity,
-            nu_fluid=m.fluid_viscosity / m.mixture_density,
+            nu_max=viscosity_cap(scene, ref),
+            nu_fluid=0.0 if viscous else m.fluid_viscosity / m.mixture_density,
+            viscous=viscous,
+            eta_k=(mod.viscosity or 0.0) / m.mixture_density if viscous else 0.0,
+            tau_y_k=(mod.yield_stress or 0.0) / m.mixture_density
+            if mod.closure == "bingham"
+            else 0.0,
         )
 
     def sigma_eff(self, y: ArrayLike) -> FloatArray:
@@ -91,6 +104,13 @@ class LocalLaw:
     def _viscosities(self, gd: FloatArray, sig: FloatArray) -> tuple[FloatArray, FloatArray]:
         r2 = gd**2 + self.gd_reg**2
         r = np.sqrt(r2)
+        if self.viscous:
+            nu_s = self.tau_y_k / r + self.eta_k
+            nu_t = self.tau_y_k * self.gd_reg**2 / (r2 * r) + self.eta_k
+            capped = nu_s > self.nu_max
+            nu_s = np.where(capped, self.nu_max, nu_s)
+            nu_t = np.minimum(np.where(capped, self.nu_max, nu_t), self.nu_max)
+            return nu_s, nu_t
         if self.mu_i:
             gd0 = self.I_0 * np.sqrt(sig / self.rho_p) / self.d
             dm = (self.mu_2 - self.mu_s) * sig

@@ -22,6 +22,17 @@ part k sigma' carries almost all the stress and the flow is set by the small res
 For scenes with E >= FLOOR_EXCESS and E >= DISCHARGE_NOISE eps / discharge_tolerance (all the
 scenes in scenes/ and every slope at least 0.25 deg above theta_1) nothing changes: floor =
 regularization x bed shear rate, tolerances as in the scene.
+
+The verification closures (newtonian, bingham) have no Coulomb yield stress and no theta_1:
+E is NaN for them and the floor is regularization x bed shear rate. For bingham the viscosity
+cap is raised to the largest viscosity the regularised law reaches (at gd = 0),
+(tau_y/gd_r + eta)/rho, so that the plug is held by the regularisation alone (its velocity
+error is about gd_r (h - h_p)), not by the cap. The plug is then stiffer than the sheared layer
+by K = tau_y/(eta gd_r), and simpleFoam's discharge does not settle below about 1e4 eps K per
+iteration (measured on 640 cells: 1e-9, 7e-9, 3e-8, 7e-6 at K = 2.2e2, 2.2e3, 2.2e4, 2.2e6),
+its Ux residual below about 5e2 eps K: the bingham tolerances are raised to
+BINGHAM_DISCHARGE_NOISE eps K and BINGHAM_RESIDUAL_NOISE eps K (at most MAX_*). The newtonian
+closure keeps the scene's tolerances.
 """
 
 from __future__ import annotations
@@ -29,7 +40,7 @@ from __future__ import annotations
 import math
 
 from fricoll.core.reference import Reference, reference
-from fricoll.core.scene import Scene, k_of, steady_window
+from fricoll.core.scene import VISCOUS_CLOSURES, Scene, k_of, steady_window
 
 EPS = 2.220446049250313e-16  #: double precision machine epsilon
 FLOOR_EXCESS = 1e-3  #: E below which the shear-rate floor shrinks as sqrt(E)
@@ -38,16 +49,22 @@ DISCHARGE_NOISE = 10.0  #: discharge tolerance floor, in eps/E
 RESIDUAL_NOISE = 100.0  #: Ux residual tolerance floor, in eps/E
 MAX_DISCHARGE_TOLERANCE = 1e-7  #: the noise floor never raises the discharge tolerance above
 MAX_RESIDUAL_TOLERANCE = 1e-6  #: the noise floor never raises the residual tolerance above
+BINGHAM_DISCHARGE_NOISE = 1e5  #: bingham discharge tolerance floor, in eps K (10x measured)
+BINGHAM_RESIDUAL_NOISE = 1e4  #: bingham Ux residual tolerance floor, in eps K (20x measured)
 
 
 def yield_excess(scene: Scene) -> float:
-    """E = tan(theta)/tan(theta_1) - 1 [-] (> 0 for a valid scene)."""
+    """E = tan(theta)/tan(theta_1) - 1 [-] (> 0 for a valid scene; NaN for newtonian, bingham)."""
+    if scene.model.closure in VISCOUS_CLOSURES:
+        return math.nan
     lo, _ = steady_window(scene.material, scene.model, k_of(scene.material, scene.model))
     return math.tan(scene.channel.theta) / math.tan(math.radians(lo)) - 1.0
 
 
 def floor_factor(scene: Scene) -> float:
     """Reduction of the shear-rate floor near theta_1: clip(sqrt(E/FLOOR_EXCESS), min, 1)."""
+    if scene.model.closure in VISCOUS_CLOSURES:
+        return 1.0
     e = yield_excess(scene)
     return min(1.0, max(FLOOR_MIN_FACTOR, math.sqrt(max(e, 0.0) / FLOOR_EXCESS)))
 
@@ -58,7 +75,20 @@ def shear_rate_floor(scene: Scene, ref: Reference | None = None) -> float:
     return scene.solver.regularization * ref.bed_shear_rate * floor_factor(scene)
 
 
+def plug_stiffness(scene: Scene, ref: Reference | None = None) -> float:
+    """K = tau_y/(eta gd_r) [-]: plug over sheared-layer viscosity of bingham (0 otherwise)."""
+    mod = scene.model
+    if mod.closure != "bingham" or not mod.yield_stress or not mod.viscosity:
+        return 0.0
+    return mod.yield_stress / (mod.viscosity * shear_rate_floor(scene, ref))
+
+
 def _noise(scene: Scene, factor: float, user: float, cap: float) -> float:
+    if scene.model.closure in VISCOUS_CLOSURES:
+        bingham = (
+            BINGHAM_DISCHARGE_NOISE if cap == MAX_DISCHARGE_TOLERANCE else (BINGHAM_RESIDUAL_NOISE)
+        )
+        return max(user, min(bingham * EPS * plug_stiffness(scene), cap))
     e = yield_excess(scene)
     noise = factor * EPS / e if e > 0 else math.inf
     return max(user, min(noise, cap))
@@ -73,3 +103,21 @@ def discharge_tolerance(scene: Scene) -> float:
 def residual_tolerance(scene: Scene) -> float:
     """Largest final Ux initial residual accepted at convergence."""
     return _noise(scene, RESIDUAL_NOISE, scene.solver.tolerance, MAX_RESIDUAL_TOLERANCE)
+
+
+#: the bingham cap is this factor above the regularised law's largest viscosity (never reached)
+BINGHAM_CAP_MARGIN = 2.0
+
+
+def viscosity_cap(scene: Scene, ref: Reference | None = None) -> float:
+    """nu_max [m^2/s]: viscosity_cap x the bed viscosity; for bingham at least
+    BINGHAM_CAP_MARGIN x (tau_y/gd_r + eta)/rho, the regularised law's value at gd = 0."""
+    ref = ref or reference(scene)
+    cap = scene.solver.viscosity_cap * ref.bed_viscosity
+    mod = scene.model
+    if mod.closure == "bingham" and mod.yield_stress and mod.viscosity:
+        top = (mod.yield_stress / shear_rate_floor(scene, ref) + mod.viscosity) / (
+            scene.material.mixture_density
+        )
+        cap = max(cap, BINGHAM_CAP_MARGIN * top)
+    return cap

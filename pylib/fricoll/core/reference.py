@@ -1,4 +1,4 @@
-"""The analytic steady profile an OpenFOAM run is validated against, for either closure."""
+"""The analytic steady profile an OpenFOAM run is validated against, for every closure."""
 
 from __future__ import annotations
 
@@ -10,8 +10,9 @@ from numpy.typing import ArrayLike
 
 from fricoll.core.flow import channel_flow
 from fricoll.core.mu_i import bagnold_flow
-from fricoll.core.scene import Scene
+from fricoll.core.scene import VISCOUS_CLOSURES, Scene
 from fricoll.core.theory import FloatArray
+from fricoll.core.viscoplastic import viscoplastic_flow
 
 
 @dataclass(frozen=True)
@@ -20,22 +21,26 @@ class Reference:
 
     closure: str
     h: float  #: depth [m]
-    discharge: float  #: q [m^2/s] (eq 31, or the Bagnold q for mu(I))
+    discharge: float  #: q [m^2/s] (eq 31, the Bagnold q for mu(I), the exact film otherwise)
     bed_shear_stress: float  #: tau(0) (eq 23) [Pa]
     bed_shear_rate: float  #: gammadot(0) [1/s]
     bed_viscosity: float  #: tau(0)/(rho gammadot(0)) [m^2/s]
     _scene: Scene
 
-    def velocity(self, y: ArrayLike) -> FloatArray:
+    def _flow(self):  # type: ignore[no-untyped-def]
         if self.closure == "mu-i":
-            return bagnold_flow(self._scene).velocity(y)
-        return channel_flow(self._scene).velocity(y)
+            return bagnold_flow(self._scene)
+        if self.closure in VISCOUS_CLOSURES:
+            return viscoplastic_flow(self._scene)
+        return channel_flow(self._scene)
+
+    def velocity(self, y: ArrayLike) -> FloatArray:
+        """u(y) [m/s]."""
+        return self._flow().velocity(y)  # type: ignore[no-any-return]
 
     def cell_means(self, faces: ArrayLike) -> FloatArray:
         """Mean velocity over each cell between consecutive face heights [m/s]."""
-        if self.closure == "mu-i":
-            return bagnold_flow(self._scene).cell_means(faces)
-        return channel_flow(self._scene).cell_means(faces)
+        return self._flow().cell_means(faces)  # type: ignore[no-any-return]
 
 
 def reference(scene: Scene) -> Reference:
@@ -46,6 +51,9 @@ def reference(scene: Scene) -> Reference:
     if scene.model.closure == "mu-i":
         b = bagnold_flow(scene)
         q, gd0 = b.discharge, float(b.shear_rate(0.0))
+    elif scene.model.closure in VISCOUS_CLOSURES:
+        v = viscoplastic_flow(scene)
+        q, gd0 = v.discharge, v.bed_shear_rate
     else:
         f = channel_flow(scene)
         q, gd0 = f.discharge, float(f.shear_rate(0.0))

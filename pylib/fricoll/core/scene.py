@@ -35,7 +35,10 @@ THIN_FLOW_H_OVER_R = 20.0  # below: collisional rather than frictional-collision
 MIN_DEPTH_DIAMETERS = 2.0
 COULOMB_DECADES = 2.0  # warn when the mid-depth Coulomb number is outside 10^(+-2)
 
-CLOSURES = ("frictional-collisional", "mu-i")
+CLOSURES = ("frictional-collisional", "mu-i", "newtonian", "bingham")
+#: verification closures: exact 1-D solutions (fricoll.core.viscoplastic), no granular keys
+VISCOUS_CLOSURES = ("newtonian", "bingham")
+GRANULAR_CLOSURES = ("frictional-collisional", "mu-i")
 RADIAL_DISTRIBUTIONS = ("carnahan-starling", "lun-savage")
 LINEARIZATIONS = ("newton", "picard")
 INITIAL_FIELDS = ("rest", "theory", "twice-theory")
@@ -86,6 +89,8 @@ class Model:
     mu_s: float = 0.38  #: mu(I): static friction coefficient [-]
     mu_2: float = 0.64  #: mu(I): limiting friction coefficient [-]
     I_0: float = 0.3  #: mu(I): inertial-number constant [-]
+    viscosity: float | None = None  #: newtonian, bingham: plastic viscosity eta [Pa s]
+    yield_stress: float | None = None  #: bingham: yield stress tau_y [Pa]
 
 
 @dataclass(frozen=True)
@@ -246,6 +251,17 @@ def _choice(options: tuple[str, ...]) -> _Check:
     return lambda v: None if v in options else (" | ".join(options), "a fixed vocabulary")
 
 
+def _yield_stress_check(v: float) -> tuple[str, str] | None:
+    """0 or 1e-9 ... 1e6 Pa: no subnormal yield stresses in the case's dictionary."""
+    if v == 0.0 or 1e-9 <= v <= 1e6:
+        return None
+    return (
+        "0 or [1e-09, 1e+06] Pa",
+        "yield stress of the bingham verification closure (0 is newtonian): from none to a "
+        "stiff clay; below 1e-9 Pa it is round-off of 0",
+    )
+
+
 # Bounds: each a physical or numerical range, wide enough for lab, field and scaled (SedFoam)
 # units, narrow enough that every product the case and the theory form stays a normal double
 # (docs/scenes.md gives the reasoning per key).
@@ -317,6 +333,17 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
         "mu_s": (_NUM, _closed(0.01, 10.0, "static friction coefficient of mu(I)")),
         "mu_2": (_NUM, _closed(0.01, 10.0, "limiting friction coefficient of mu(I)")),
         "I_0": (_NUM, _closed(1e-3, 10.0, "inertial-number constant of mu(I), O(0.3)")),
+        "viscosity": (
+            _NUM,
+            _closed(
+                1e-7,
+                1e6,
+                "viscosity of the newtonian and bingham verification closures: from a gas to "
+                "a stiff paste",
+                "Pa s",
+            ),
+        ),
+        "yield_stress": (_NUM, _yield_stress_check),
     },
     "channel": {
         "slope": (_NUM, _between(0, 90, "an incline's angle to the horizontal", unit="deg")),
@@ -578,6 +605,26 @@ def _check_physics(
             if mat.solid_fraction > 0
             else "a suspension holds particles",
         )
+    needs = {"viscosity": ("newtonian", "bingham"), "yield_stress": ("bingham",)}
+    for key, closures in needs.items():
+        value = getattr(model, key)
+        if model.closure in closures and value is None:
+            problems.append(
+                f"{source}: [model] {key}: missing (required, float, for [model] closure = "
+                f"{model.closure!r})"
+            )
+        elif model.closure not in closures and value is not None:
+            bad(
+                f"[model] {key}",
+                value,
+                f"only with [model] closure = {' or '.join(repr(c) for c in closures)}",
+                f"closure = {model.closure!r} does not use it: the stress is "
+                + (
+                    "eta gammadot alone"
+                    if model.closure == "newtonian"
+                    else "granular, set by A, C, friction or mu(I)"
+                ),
+            )
     if model.closure == "mu-i" and not model.mu_2 > model.mu_s:
         bad(
             "[model] mu_2",
@@ -595,6 +642,9 @@ def _check_physics(
             "(below 10 diameters it is already a thin, collisional flow: see the warning)",
         )
     if problems:
+        return
+    if model.closure in VISCOUS_CLOSURES:
+        _check_viscous(model, chan, mat, bad)
         return
     window = steady_window(mat, model, k_of(mat, model))
     lo, hi = window
@@ -630,6 +680,22 @@ def _check_physics(
             f"({lo:.4g}, {hi:.4g}{')' if mu_i else ']'} deg ({label})",
             f"{why}; the window of [model] closure = {model.closure!r} follows from {drivers} "
             "and [material] particle_density, fluid_density, solid_fraction",
+        )
+
+
+def _check_viscous(model: Model, chan: Channel, mat: Material, bad: Any) -> None:
+    """A Bingham layer flows only if its bed stress rho g sin(theta) h exceeds tau_y."""
+    if model.closure != "bingham" or model.yield_stress is None:
+        return
+    bed = mat.mixture_density * chan.gravity * math.sin(chan.theta) * chan.depth
+    if not model.yield_stress < bed:
+        bad(
+            "[model] yield_stress",
+            model.yield_stress,
+            f"< the bed shear stress rho g sin(theta) h = {bed:.6g} Pa",
+            "at or above it the whole layer is rigid: no flow to compare with; the bed stress "
+            "follows from [channel] depth, slope, gravity and [material] particle_density, "
+            "fluid_density, solid_fraction",
         )
 
 
@@ -672,6 +738,8 @@ def _soft_warnings(scene: Scene) -> list[str]:
             f"{THIN_FLOW_H_OVER_R:g}: a thin flow is collisional rather than "
             "frictional-collisional (paper, section V)"
         )
+    if scene.model.closure in VISCOUS_CLOSURES:
+        return _mesh_and_solver_warnings(scene, out)
     if m.solid_fraction < m.percolation_threshold:
         out.append(
             f"[material] solid_fraction = {m.solid_fraction:g} is below the percolation "
@@ -698,6 +766,10 @@ def _soft_warnings(scene: Scene) -> list[str]:
                 else ""
             )
         )
+    return _mesh_and_solver_warnings(scene, out)
+
+
+def _mesh_and_solver_warnings(scene: Scene, out: list[str]) -> list[str]:
     if scene.mesh.cells > MESH_WARNING_CELLS:
         out.append(
             f"[mesh] cells = {scene.mesh.cells} is far beyond what the 1-D column needs "
@@ -723,9 +795,10 @@ def viscous_discharge_deficit(scene: Scene) -> float:
     """Estimated relative discharge deficit from the fluid viscosity, 1.198 delta/h [-].
 
     delta = sqrt(mu R/(B rho V)) is where the fluid stress mu V/s equals the collisional stress
-    B rho s V^2/R (s = h - y) of the frictional-collisional law (docs/benchmarks.md); 0 for mu(I).
+    B rho s V^2/R (s = h - y) of the frictional-collisional law (docs/benchmarks.md); 0 for the
+    other closures.
     """
-    if scene.model.closure == "mu-i":
+    if scene.model.closure != "frictional-collisional":
         return 0.0
     m, c, mod = scene.material, scene.channel, scene.model
     ratio = m.buoyant_density / m.mixture_density
@@ -766,7 +839,13 @@ def _derived_values(scene: Scene) -> list[tuple[str, str, float, tuple[str, ...]
 
     m, c, mod, s, mesh = scene.material, scene.channel, scene.model, scene.solver, scene.mesh
     mu_i = mod.closure == "mu-i"
-    law = ("[model] mu_s", "mu_2", "I_0") if mu_i else ("[model] A", "C", *_FRICTION)
+    viscous = mod.closure in VISCOUS_CLOSURES
+    if viscous:
+        law: tuple[str, ...] = ("[model] viscosity", "yield_stress")
+    elif mu_i:
+        law = ("[model] mu_s", "mu_2", "I_0")
+    else:
+        law = ("[model] A", "C", *_FRICTION)
     flow = (*_DENSITIES, *_SLOPE, "[material] particle_diameter", *law)
     bed = (*flow, "[channel] depth")
     out: list[tuple[str, str, float, tuple[str, ...]]] = []
@@ -799,7 +878,14 @@ def _derived_values(scene: Scene) -> list[tuple[str, str, float, tuple[str, ...]
         )
         add("friction coefficient k", "-", lambda: k_of(m, mod), _FRICTION)
         add("collisional coefficient 1/A^2", "-", lambda: 1.0 / mod.A**2, ("[model] A",))
-        if mu_i:
+        if viscous:
+            add(
+                "kinematic viscosity eta/rho",
+                "m^2/s",
+                lambda: (mod.viscosity or math.nan) / m.mixture_density,
+                ("[model] viscosity", *_DENSITIES),
+            )
+        elif mu_i:
             b = bagnold_flow(scene)
             add("inertial number I", "-", lambda: b.inertial_number, (*law, *_DENSITIES, *_SLOPE))
             add("Bagnold coefficient c", "1/(m^0.5 s)", lambda: b.c, flow)

@@ -7,12 +7,15 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from fricoll.base.errors import BoundaryLayerError
 from fricoll.core import theory as th
 from fricoll.core.boundary_layer import LayerParameters, for_depth
 from fricoll.core.flow import channel_flow, profile_points
 from fricoll.core.mu_i import bagnold_flow
-from fricoll.core.scene import Scene, mid_depth_coulomb_number
+from fricoll.core.scene import VISCOUS_CLOSURES, Scene, mid_depth_coulomb_number
+from fricoll.core.viscoplastic import viscoplastic_flow
 
 PROFILE_COLUMNS = (
     "y_m",
@@ -27,6 +30,8 @@ PROFILE_COLUMNS = (
 
 def theory_summary(scene: Scene) -> dict[str, Any]:
     """Critical slopes, regime, discharge, boundary layer, derived constants and defaults."""
+    if scene.model.closure in VISCOUS_CLOSURES:
+        return _viscous_summary(scene)
     f = channel_flow(scene)
     m = scene.material
     h = scene.channel.depth
@@ -122,9 +127,69 @@ def theory_summary(scene: Scene) -> dict[str, Any]:
     return out
 
 
+_NOT_GRANULAR = "not defined for a verification closure (newtonian, bingham): no granular law"
+
+
+def _viscous_summary(scene: Scene) -> dict[str, Any]:
+    """The summary of a newtonian or bingham scene: the exact film, granular fields null."""
+    v = viscoplastic_flow(scene)
+    m = scene.material
+    return {
+        "scene": scene.name,
+        "source": scene.source,
+        "closure": scene.model.closure,
+        "theta1_deg": None,
+        "theta2_deg": None,
+        "steady_window": _NOT_GRANULAR
+        + " (every slope flows"
+        + (", if rho g sin(theta) h > yield_stress)" if v.tau_y > 0 else ")"),
+        "slope_deg": scene.channel.slope,
+        "regime": "viscoplastic plug flow" if v.tau_y > 0 else "viscous film",
+        "discharge_m2_s": v.discharge,
+        "solid_mass_flux_kg_m_s": m.particle_density * m.solid_fraction * v.discharge,
+        "mean_velocity_m_s": v.mean_velocity,
+        "surface_velocity_m_s": v.surface_velocity,
+        "surface_layer_thickness_m": None,
+        "boundary_layer": {"error": _NOT_GRANULAR},
+        "derived": {
+            "mixture_density_kg_m3": m.mixture_density,
+            "downslope_weight_G_Pa_m": v.G,
+            "viscosity_Pa_s": v.eta,
+            "yield_stress_Pa": v.tau_y,
+            "plug_height_m": v.plug_height,
+            "plug_thickness_m": v.h - v.plug_height,
+            "plug_velocity_m_s": v.plug_velocity,
+            "bed_shear_stress_Pa": v.bed_shear_stress,
+            "bed_shear_rate_1_s": v.bed_shear_rate,
+            "yield_over_bed_stress": v.tau_y / v.bed_shear_stress,
+            "reynolds_number_film": m.mixture_density * v.mean_velocity * v.h / v.eta,
+        },
+        "mu_i": {"error": _NOT_GRANULAR},
+        "defaults": dict(scene.defaults_used),
+        "constants": scene.to_dict(),
+        "warnings": list(scene.warnings),
+    }
+
+
 def write_profile_csv(scene: Scene, path: Path, points: int = 101) -> Path:
     """Write the theory's depth profile, columns :data:`PROFILE_COLUMNS`."""
-    prof = channel_flow(scene).profile(profile_points(scene.channel.depth, points)).columns()
+    y = profile_points(scene.channel.depth, points)
+    if scene.model.closure in VISCOUS_CLOSURES:  # no granular pressure nor Coulomb number
+        v, c = viscoplastic_flow(scene), scene.channel
+        nan = np.full_like(y, np.nan)
+        prof = {
+            "y_m": y,
+            "u_m_s": v.velocity(y),
+            "shear_rate_1_s": v.shear_rate(y),
+            "shear_stress_Pa": v.shear_stress(y),
+            "effective_normal_stress_Pa": th.effective_normal_stress(
+                y, c.depth, scene.material.buoyant_density, c.gravity, c.theta
+            ),
+            "granular_pressure_Pa": nan,
+            "coulomb_number": nan,
+        }
+    else:
+        prof = channel_flow(scene).profile(y).columns()
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)

@@ -27,15 +27,25 @@ from pathlib import Path
 from fricoll import __version__
 from fricoll.base.errors import FricollError
 from fricoll.base.resources import foamcase_dir
-from fricoll.core.numerics import discharge_tolerance, residual_tolerance, shear_rate_floor
+from fricoll.core.numerics import (
+    discharge_tolerance,
+    residual_tolerance,
+    shear_rate_floor,
+    viscosity_cap,
+)
 from fricoll.core.reference import Reference, graded_faces, reference
-from fricoll.core.scene import Scene, scene_to_toml
+from fricoll.core.scene import VISCOUS_CLOSURES, Scene, scene_to_toml
 
 CODE_NAME = "fricollGranularStress"
 COLUMN_WIDTH = 1.0  # m, along-slope length and width of the 1-D column
 VALUES_FILE = "system/sceneValues"
 CODE_FILE = "system/granularStressCode"
-_CLOSURE_WORDS = {"frictional-collisional": "frictionalCollisional", "mu-i": "muI"}
+_CLOSURE_WORDS = {
+    "frictional-collisional": "frictionalCollisional",
+    "mu-i": "muI",
+    "newtonian": "newtonian",
+    "bingham": "bingham",
+}
 #: magnitudes OpenFOAM reads back as the same double (strtod range with margin; VSMALL 1e-300)
 FOAM_NUMBER_RANGE = (1e-290, 1e290)
 _HEADER = r"""/*--------------------------------*- C++ -*----------------------------------*\
@@ -131,6 +141,7 @@ def case_values(scene: Scene, code: CodedSource | None = None) -> dict[str, str]
     del code  # the values do not depend on the C++ (kept for callers that pass it)
     m, c, mod, s = scene.material, scene.channel, scene.model, scene.solver
     ref = reference(scene)
+    viscous = mod.closure in VISCOUS_CLOSURES
     numbers = {
         "depth": c.depth,
         "columnWidth": COLUMN_WIDTH,
@@ -141,7 +152,8 @@ def case_values(scene: Scene, code: CodedSource | None = None) -> dict[str, str]
         "bedArea": COLUMN_WIDTH**2,
         "fluidViscosity": m.fluid_viscosity,
         "mixtureDensity": m.mixture_density,
-        "fluidKinematicViscosity": m.fluid_viscosity / m.mixture_density,
+        # the verification closures' viscosity is the whole stress: no fluid viscosity
+        "fluidKinematicViscosity": 0.0 if viscous else m.fluid_viscosity / m.mixture_density,
         "buoyantDensity": m.buoyant_density,
         "particleDensity": m.particle_density,
         "particleDiameter": m.particle_diameter,
@@ -152,8 +164,12 @@ def case_values(scene: Scene, code: CodedSource | None = None) -> dict[str, str]
         "muS": mod.mu_s,
         "mu2": mod.mu_2,
         "I0": mod.I_0,
+        "closureViscosity": mod.viscosity if viscous and mod.viscosity is not None else 0.0,
+        "yieldStress": mod.yield_stress
+        if mod.closure == "bingham" and mod.yield_stress is not None
+        else 0.0,
         "shearRateFloor": shear_rate_floor(scene, ref),
-        "viscosityCap": s.viscosity_cap * ref.bed_viscosity,
+        "viscosityCap": viscosity_cap(scene, ref),
     }
     out = {k: _num(k, v) for k, v in numbers.items()}
     out["downslopeGravity"] = f"({_num('downslopeGravity', c.gravity * math.sin(c.theta))} 0 0)"
@@ -178,7 +194,8 @@ _GROUPS = (
     ("Granular stress (read by the coded source; see granularStressCode)", (
         "closure", "linearization", "unidirectional", "buoyantDensity", "particleDensity",
         "particleDiameter", "gravity", "slope", "frictionCoefficient",
-        "collisionalCoefficient", "muS", "mu2", "I0", "shearRateFloor", "viscosityCap")),
+        "collisionalCoefficient", "muS", "mu2", "I0", "closureViscosity", "yieldStress",
+        "shearRateFloor", "viscosityCap")),
     ("Body force g sin(theta) down the slope [m/s^2]", ("downslopeGravity",)),
     ("Initial velocity [m/s] ([solver] initial)", ("initialVelocity",)),
 )  # fmt: skip

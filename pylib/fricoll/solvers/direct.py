@@ -279,7 +279,9 @@ def _shear_rate(law: LocalLaw, y: FloatArray) -> FloatArray:
     t = law.driving_stress(y) / law.rho  # kinematic driving stress
     hi = t / law.nu_fluid if law.nu_fluid > 0 else np.full_like(t, np.inf)
     lo = np.zeros_like(t)
-    if law.mu_i:  # the Bagnold shear rate I sqrt(P/rho_p)/d of the inviscid law
+    if law.viscous:  # the unregularised film: (t - tau_y/rho)/(eta/rho) where it shears
+        gd = np.maximum(t - law.tau_y_k, 0.0) / law.eta_k
+    elif law.mu_i:  # the Bagnold shear rate I sqrt(P/rho_p)/d of the inviscid law
         mu = law.rho * law.sin_theta / (law.rho_b * law.cos_theta)
         inertial = law.I_0 * (mu - law.mu_s) / (law.mu_2 - mu) if law.mu_s < mu < law.mu_2 else 1.0
         gd = np.minimum(inertial * np.sqrt(sig / law.rho_p) / law.d, 0.5 * hi)
