@@ -183,3 +183,21 @@ def test_bingham_near_arrest_direct() -> None:
     f = viscoplastic_flow(s)
     bound = 2.0 * 1e-4 * f.bed_shear_rate * (H - f.plug_height) / f.plug_velocity
     assert abs(d.discharge / r.discharge - 1.0) < bound
+
+
+@pytest.mark.parametrize("tau_y", [0.0, 50.0])
+def test_flux_inversion_and_viscous_reference(tau_y: float) -> None:
+    """The law's inversion (direct.py's _shear_rate, started from the unregularised film) gives
+    the Newton solve's cells, and its continuous profile is the exact film up to the
+    regularisation (1e-8 x bed shear rate here, so within 1e-6)."""
+    from fricoll.solvers.direct import solve_by_flux_inversion, viscous_reference
+
+    model: dict[str, Any] = {"viscosity": 1.0, "solver": {"regularization": 1e-8}}
+    if tau_y:
+        model["yield_stress"] = tau_y
+    s = scene("bingham" if tau_y else "newtonian", **model)
+    d = solve_direct(s, cells=80)
+    inv = solve_by_flux_inversion(s, cells=80)
+    assert np.allclose(inv.u, d.u, rtol=1e-9, atol=0)
+    v = viscous_reference(s)
+    assert v.discharge == pytest.approx(viscoplastic_flow(s).discharge, rel=1e-6)
