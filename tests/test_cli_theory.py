@@ -351,8 +351,8 @@ def test_sigterm_to_a_real_process() -> None:
         "import importlib\n"
         "m = importlib.import_module('fricoll.cli.main')\n"
         "def cmd(args):\n"
-        "    print('ready', flush=True)\n"
-        "    try:\n"
+        "    try:\n"  # 'ready' inside the try: a signal right after it still runs the cleanup
+        "        print('ready', flush=True)\n"
         "        time.sleep(60)\n"
         "    finally:\n"
         "        print('cleanup', flush=True)\n"
