@@ -28,6 +28,7 @@ from fricoll.solvers.section import (
     SceneLaw,
     SectionMesh,
     SectionSolution,
+    polygon_mesh,
     rectangle_mesh,
     scene_loading,
     solve_section,
@@ -179,6 +180,34 @@ def test_any_triangulation_semicircle_is_half_a_poiseuille_pipe() -> None:
     # error is of the same order: 1e-3 is a few times both
     assert s.discharge == pytest.approx(Q, rel=1e-3)
     assert s.wall_force == 0.0 and s.bed_force == pytest.approx(G * s.area, rel=1e-12)
+
+
+def test_surveyed_polygon_v_channel_is_half_a_square_duct() -> None:
+    """A surveyed V section, 45 degree banks, depth h (polygon_mesh, columns on the bed graph).
+
+    Mirrored about the surface it is a square of side L = h sqrt(2) standing on a corner; the
+    Newtonian duct flow does not care about the rotation, and the open channel carries half of
+    it: Q = Q_duct(L x L)/2 = newtonian_discharge(W = L, h = L/2) (the open rectangle L x L/2 is
+    half the same duct).
+    """
+    h = 0.5
+    poly = np.array([[-h, h], [0.0, 0.0], [h, h]])
+    L = h * math.sqrt(2.0)
+    Q = oc.newtonian_discharge(L, L / 2)
+    errs = []
+    for n in (16, 32):
+        m = polygon_mesh(poly, 2 * n, n)
+        assert m.area == pytest.approx(h * h, rel=1e-12)  # the triangle's area, by hand
+        s = balanced(solve_section(m, NewtonianLaw(1.0), Loading(1.0, 0.0, h)))
+        errs.append(s.discharge / Q - 1.0)
+    print(f"\nV channel: Q errors {errs}, order {order(errs[0], errs[1]):.3f}")
+    # measured -2.5e-3, -6.0e-4: second order (P1); bounds from that
+    assert order(errs[0], errs[1]) == pytest.approx(2.0, abs=0.1)
+    assert abs(errs[1]) < 1e-3
+    with pytest.raises(ValueError, match="does not advance in z"):
+        polygon_mesh(np.array([[-h, h], [0.1, 0.0], [0.0, -0.1], [h, h]]), 8, 4)
+    with pytest.raises(ValueError, match="both must be on the free surface"):
+        polygon_mesh(np.array([[-h, h], [0.0, 0.0], [h, 0.9 * h]]), 8, 4)
 
 
 # --- Bingham arrest at the Cheeger yield stress -------------------------------------------------

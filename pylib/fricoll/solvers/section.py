@@ -289,6 +289,84 @@ def trapezoid_mesh(
     return _mapped_grid(s, y_faces, z_of, "wall", right)
 
 
+def polygon_mesh(
+    polygon: ArrayLike,
+    cells_z: int,
+    cells_y: int,
+    surface_grading: float = 1.0,
+) -> SectionMesh:
+    """Mesh of a wetted polygon whose bed is a graph over z (a surveyed section, no mesher).
+
+    ``polygon``: (n, 2) vertices (z, y) [m] as :class:`fricoll.core.section_geometry.WettedSection`
+    holds them: counter-clockwise from the left end of the free surface, so z increases along
+    the bed and banks; ``polygon[0]`` and ``polygon[-1]`` are the ends of the free surface, at
+    the depth H = their common y. The first and last edges may be vertical (walls, tagged
+    "wall"); every other edge must advance in z (no overhang), tagged "bed". The columns of
+    nodes stand on the bed at the polygon's vertices and on about ``cells_z`` uniform
+    abscissae, each split into ``cells_y`` cells up to the surface (``surface_grading``:
+    last/first, as in :func:`rectangle_mesh`); columns of zero height at the waterline collapse
+    into one node.
+    """
+    p = np.asarray(polygon, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] < 3:
+        raise ValueError(f"polygon: shape {p.shape}, expected (n >= 3, 2) of (z, y)")
+    _check_cells("cells_z", cells_z)
+    _check_cells("cells_y", cells_y)
+    H = p[0, 1]
+    if not math.isclose(p[-1, 1], H, rel_tol=1e-12, abs_tol=1e-12 * np.ptp(p)):
+        raise ValueError(
+            f"polygon: ends at y = {p[0, 1]!r} and {p[-1, 1]!r} m; both must be on the free surface"
+        )
+    left_wall = p[1, 0] == p[0, 0]
+    right_wall = p[-2, 0] == p[-1, 0]
+    bed = p[(1 if left_wall else 0) : (p.shape[0] - 1 if right_wall else p.shape[0])]
+    dz = np.diff(bed[:, 0])
+    if np.any(dz <= 0):
+        i = int(np.flatnonzero(dz <= 0)[0]) + (1 if left_wall else 0)
+        raise ValueError(
+            f"polygon: edge {i} -> {i + 1} does not advance in z ({p[i].tolist()} -> "
+            f"{p[i + 1].tolist()}): the bed must be a graph over z (walls only at the ends)"
+        )
+    if np.any(bed[:, 1] > H) or np.min(bed[:, 1]) >= H:
+        raise ValueError("polygon: the bed must lie below the free surface at its ends")
+    z0, z1 = bed[0, 0], bed[-1, 0]
+    uniform = np.linspace(z0, z1, cells_z + 1)
+    spacing = (z1 - z0) / cells_z
+    near = np.min(np.abs(uniform[:, None] - bed[None, :, 0]), axis=1) < 0.3 * spacing
+    z = np.unique(np.concatenate([bed[:, 0], uniform[~near]]))
+    yb = np.interp(z, bed[:, 0], bed[:, 1])
+    t = graded_faces(1.0, cells_y, surface_grading) if cells_y > 1 else np.array([0.0, 1.0])
+    Y = yb[None, :] + (H - yb)[None, :] * t[:, None]  # (ny, nz)
+    Z = np.broadcast_to(z[None, :], Y.shape)
+    ny, nz = Y.shape
+    idx = np.arange(ny * nz).reshape(ny, nz)
+    collapsed = np.isclose(yb, H, rtol=0.0, atol=1e-12 * max(float(np.ptp(p)), 1.0))
+    idx[:, collapsed] = idx[0, collapsed]  # one node for a column of zero height
+    used, inverse = np.unique(idx.ravel(), return_inverse=True)
+    idx = inverse.reshape(ny, nz)
+    pts = np.column_stack([Z.ravel(), Y.ravel()])[used]
+    a, b = idx[:-1, :-1], idx[:-1, 1:]
+    c, d = idx[1:, 1:], idx[1:, :-1]
+    flip = ((np.arange(nz - 1)[None, :] + np.arange(ny - 1)[:, None]) % 2).astype(bool)
+    t1 = np.where(flip[..., None], np.stack([a, b, d], -1), np.stack([a, b, c], -1))
+    t2 = np.where(flip[..., None], np.stack([b, c, d], -1), np.stack([a, c, d], -1))
+    tris = np.concatenate([t1.reshape(-1, 3), t2.reshape(-1, 3)])
+    keep = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
+    tris = tris[keep]
+    edges, tags = [], []
+    for row, tag in (
+        (idx[0], "bed"),
+        (idx[-1], "surface"),
+        (idx[:, 0], "wall"),
+        (idx[:, -1], "wall"),
+    ):
+        e = np.column_stack([row[:-1], row[1:]])
+        e = e[e[:, 0] != e[:, 1]]
+        edges.append(e)
+        tags += [tag] * e.shape[0]
+    return SectionMesh(pts, tris, np.concatenate(edges), tuple(tags))
+
+
 # --- solver ----------------------------------------------------------------------------------
 
 
