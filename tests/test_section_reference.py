@@ -393,6 +393,67 @@ def test_rough_walls_discharge_tends_to_1d_as_the_channel_widens() -> None:
     assert ratios[-1] == pytest.approx(1.0, abs=0.02)
 
 
+# --- smooth (Coulomb) walls ------------------------------------------------------------------
+
+
+def test_smooth_walls_jop_relation_for_mu_i() -> None:
+    """Width-averaged basal friction = (rho/rho') tan(theta) - mu_w h/W (Jop et al. 2005).
+
+    By hand from the force balance: G A = tau_b W + 2 int_0^h mu_w sigma'(y) dy when the walls
+    slide everywhere, with int_0^h sigma' dy = rho' g cos(theta) h^2/2; dividing by
+    rho' g cos(theta) h W gives the relation. Where the wall does not slide the Coulomb stress is
+    below mu_w sigma', so the basal friction can only be larger: a bound in every case.
+    """
+    sc = load_scene(SCENES / "sedfoam-avalanche-mu-i.toml")
+    ld = scene_loading(sc)
+    law = SceneLaw(LocalLaw.from_scene(sc))
+    h = sc.channel.depth
+    u_r = 1e-6 * math.sqrt(sc.channel.gravity * h)  # slip velocity rounding the sign [m/s]
+    tan_b = sc.material.mixture_density / sc.material.buoyant_density * math.tan(sc.channel.theta)
+    # mu_w = 0: the Coulomb term vanishes, smooth walls are frictionless walls (round-off)
+    m = rectangle_mesh(h, h, 8, 40, surface_grading=0.2, half=True)
+    free = balanced(solve_section(m, law, ld, sidewall="frictionless"))
+    s0 = balanced(
+        solve_section(m, law, ld, sidewall="smooth", wall_friction=0.0, slip_regularization=u_r)
+    )
+    assert s0.discharge == pytest.approx(free.discharge, rel=1e-12) and s0.wall_force == 0.0
+    print("\nsmooth walls, mu(I) avalanche: W/h, mu_w, q_rough < q_smooth < q_free, mu_b - Jop")
+    for ratio, mu_w in ((2.0, 0.1), (5.0, 0.3), (10.0, 0.3)):
+        W = ratio * h
+        m = rectangle_mesh(W, h, 40, 40, surface_grading=0.2, wall_grading=0.1, half=True)
+        q = {}
+        for wall in ("rough", "smooth", "frictionless"):
+            smooth = wall == "smooth"
+            q[wall] = balanced(
+                solve_section(
+                    m,
+                    law,
+                    ld,
+                    sidewall=wall,
+                    wall_friction=mu_w if smooth else None,
+                    slip_regularization=u_r if smooth else None,
+                )
+            )
+        s = q["smooth"]
+        mu_b = s.bed_force / (W / 2) / (ld.overburden_gradient * h)
+        dev = mu_b - (tan_b - mu_w * h / W)
+        print(
+            f"  {ratio:4.1f} {mu_w:.2f} {q['rough'].discharge:.4e} {s.discharge:.4e} "
+            f"{q['frictionless'].discharge:.4e}  {dev:+.3e}"
+        )
+        assert q["rough"].discharge < s.discharge < q["frictionless"].discharge
+        assert dev > -1e-12  # the bound
+        if ratio == 2.0:
+            # mu_w h/W = 0.05 leaves tan - mu_w h/W well inside (mu_s, mu_2): the walls slide
+            # everywhere but at the bed corner, so Jop's relation holds to the rounding of the
+            # sign (measured 3e-10 with u_r = 1e-6 sqrt(g h), 3e-6 with 1e-4)
+            assert abs(dev) < 1e-7
+    with pytest.raises(ValueError, match="wall_friction = None"):
+        solve_section(m, law, ld, sidewall="smooth", slip_regularization=u_r)
+    with pytest.raises(ValueError, match="smooth walls only"):
+        solve_section(m, law, ld, sidewall="rough", wall_friction=0.3)
+
+
 def test_trapezoid_force_balance_and_bad_input() -> None:
     sc = default_scene()
     h = sc.channel.depth
@@ -403,8 +464,8 @@ def test_trapezoid_force_balance_and_bad_input() -> None:
     assert 0.0 < s.wall_load_share < 1.0
     with pytest.raises(ValueError, match=r"bank_angle = 0.0 degrees: must lie in \(0, 90\]"):
         trapezoid_mesh(0.2, h, 0.0, 4, 4)
-    with pytest.raises(ValueError, match="sidewall = 'smooth'"):
-        solve_section(m, NewtonianLaw(1.0), Loading(1.0, 0.0, h), sidewall="smooth")
+    with pytest.raises(ValueError, match="sidewall = 'sticky'"):
+        solve_section(m, NewtonianLaw(1.0), Loading(1.0, 0.0, h), sidewall="sticky")
     with pytest.raises(ValueError, match="cells_z = 3: must be even"):
         rectangle_mesh(0.2, h, 3, 4)
     # wall grading: first (wall) cell / last (centre) cell of the half width as asked

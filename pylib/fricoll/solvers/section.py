@@ -7,8 +7,9 @@ of slope theta solves, with G = rho g sin(theta) [Pa/m],
 
 sigma'(y) = rho' g cos(theta) (H - y) the effective normal stress under the flat free surface at
 y = H (the 2-D form of eqs 23-24 of Ancey & Evesque 2000: the stress vector of the unidirectional
-flow is eta grad u, and the law acts on its magnitude). No slip on the bed and rough walls, zero
-shear on the free surface, on frictionless walls and on a symmetry plane.
+flow is eta grad u, and the law acts on its magnitude). No slip on the bed and rough walls, Coulomb
+sliding on smooth walls (see :func:`solve_section`), zero shear on the free surface, on
+frictionless walls and on a symmetry plane.
 
 Discretisation (independent of OpenFOAM's finite volumes): continuous P1 finite elements on
 triangles. Per triangle, grad u is constant, gd = |grad u| and sigma' is taken at the centroid
@@ -45,7 +46,7 @@ from fricoll.core.scene import Scene
 from fricoll.core.theory import FloatArray
 
 TAGS = ("bed", "wall", "surface", "symmetry")  #: boundary edge tags
-SIDEWALLS = ("rough", "frictionless")
+SIDEWALLS = ("rough", "smooth", "frictionless")
 NEWTON_TOLERANCE = 1e-12  #: stop when max|du| <= this times max|u|
 NEWTON_MAX_ITERATIONS = 200
 _LINE_SEARCH_HALVINGS = 40  #: regula falsi steps of the line search
@@ -478,18 +479,45 @@ def solve_section(
     initial: ArrayLike | None = None,
     tolerance: float = NEWTON_TOLERANCE,
     max_iterations: int = NEWTON_MAX_ITERATIONS,
+    wall_friction: float | None = None,
+    slip_regularization: float | None = None,
 ) -> SectionSolution:
     """Newton solve of the P1 equations of the section (module docstring).
 
-    ``sidewall``: "rough" (no slip on "wall" edges) or "frictionless" (zero shear there); the
-    bed is always no slip, "surface" and "symmetry" edges always shear free. ``initial``: nodal
-    velocities to start from (default rest). Raises RuntimeError when Newton does not converge.
+    ``sidewall``: "rough" (no slip on "wall" edges), "frictionless" (zero shear there) or
+    "smooth": Coulomb sliding, the wall shear stress mu_w sigma'(y) u/sqrt(u^2 + u_r^2) against
+    the slip velocity u (Jop, Forterre & Pouliquen 2005: the wall friction times the normal
+    stress on the wall, taken as sigma'), with ``wall_friction`` mu_w >= 0 and
+    ``slip_regularization`` u_r > 0 [m/s], both required for "smooth" and rejected otherwise;
+    its potential mu_w sigma' sqrt(u^2 + u_r^2) is convex, so the energy line search still
+    holds, and the wall term is integrated with two Gauss points per edge. The bed is always
+    no slip, "surface" and "symmetry" edges always shear free. ``initial``: nodal velocities to
+    start from (default rest). Raises RuntimeError when Newton does not converge.
     """
     import scipy.sparse as sp
     from scipy.sparse.linalg import spsolve
 
     if sidewall not in SIDEWALLS:
         raise ValueError(f"sidewall = {sidewall!r}: must be one of {SIDEWALLS}")
+    slide = sidewall == "smooth"
+    if slide:
+        if wall_friction is None or not (wall_friction >= 0 and math.isfinite(wall_friction)):
+            raise ValueError(
+                f"wall_friction = {wall_friction!r}: a finite number >= 0 is required for "
+                "smooth walls (the Coulomb coefficient of the wall)"
+            )
+        if slip_regularization is None or not (
+            slip_regularization > 0 and math.isfinite(slip_regularization)
+        ):
+            raise ValueError(
+                f"slip_regularization = {slip_regularization!r} m/s: a finite number > 0 is "
+                "required for smooth walls (it rounds the sign of the slip velocity)"
+            )
+    elif wall_friction is not None or slip_regularization is not None:
+        raise ValueError(
+            f"wall_friction/slip_regularization given for sidewall = {sidewall!r}: they apply "
+            "to smooth walls only"
+        )
     t0 = time.perf_counter()
     n = mesh.points.shape[0]
     tri = mesh.triangles
@@ -515,6 +543,22 @@ def solve_section(
     u = np.zeros(n) if initial is None else np.array(initial, dtype=float)
     u[fixed] = 0.0
 
+    # smooth walls: two Gauss points per wall edge, shape functions N (q, 2), weights L/2
+    tags_arr = np.array(mesh.tags)
+    we = mesh.edges[tags_arr == "wall"] if slide else np.zeros((0, 2), dtype=np.int64)
+    xq = 0.5 * (1.0 + np.array([-1.0, 1.0]) / math.sqrt(3.0))
+    Nq = np.column_stack([1.0 - xq, xq])
+    w_len = np.linalg.norm(mesh.points[we[:, 1]] - mesh.points[we[:, 0]], axis=1)
+    yq = mesh.points[we[:, 0], 1][:, None] * Nq[:, 0] + mesh.points[we[:, 1], 1][:, None] * Nq[:, 1]
+    s_q = (wall_friction or 0.0) * loading.sigma_eff(yq) * (0.5 * w_len)[:, None]  # (k, 2)
+    u_r2 = (slip_regularization or 1.0) ** 2
+
+    def wall_terms(v: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Per-edge force at each Gauss point and its derivative in u [N/m, N s/m^2]."""
+        uq = v[we] @ Nq.T  # (k, 2)
+        root = np.sqrt(uq * uq + u_r2)
+        return s_q * uq / root, s_q * u_r2 / root**3
+
     def state(v: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         g = np.einsum("eik,ei->ek", grads, v[tri])  # grad u per triangle
         gd = np.sqrt(np.sum(g * g, axis=1))
@@ -522,6 +566,9 @@ def solve_section(
         flux = (areas * eta_s)[:, None] * g
         r = np.zeros(n)
         np.add.at(r, tri.ravel(), np.einsum("eik,ek->ei", grads, flux).ravel())
+        if slide:
+            f_q, _ = wall_terms(v)
+            np.add.at(r, we.ravel(), (f_q @ Nq).ravel())
         return r - load, g, gd, eta_t - eta_s
 
     r, g, gd, deta = state(u)
@@ -538,7 +585,18 @@ def solve_section(
         ke = (areas * eta_s)[:, None, None] * BtB + (areas * c)[:, None, None] * (
             Bg[:, :, None] * Bg[:, None, :]
         )
-        K = sp.csr_matrix((ke.ravel(), (rows, cols)), shape=(n, n))[free][:, free]
+        K = sp.csr_matrix((ke.ravel(), (rows, cols)), shape=(n, n))
+        if slide:
+            _, df_q = wall_terms(u)
+            kw = np.einsum("kq,qi,qj->kij", df_q, Nq, Nq)
+            K = K + sp.csr_matrix(
+                (
+                    kw.ravel(),
+                    (np.repeat(we, 2, axis=1).ravel(), np.tile(we, (1, 2)).ravel()),
+                ),
+                shape=(n, n),
+            )
+        K = K.tocsr()[free][:, free]
         du = np.zeros(n)
         du[free] = spsolve(K.tocsc(), -r[free])
         step, trial_state = _line_search(state, u, du, r, free)
@@ -566,9 +624,10 @@ def solve_section(
     per_edge[ns_edge] = (0.5 * lengths) * (
         react[e[:, 0]] / node_len[e[:, 0]] + react[e[:, 1]] / node_len[e[:, 1]]
     )
-    tags = np.array(mesh.tags)
-    bed_force = float(np.sum(per_edge[tags == "bed"]))
-    wall_force = float(np.sum(per_edge[tags == "wall"]))
+    if slide:  # the Coulomb stress integrated along each sliding wall edge
+        per_edge[np.flatnonzero(tags_arr == "wall")] = wall_terms(u)[0].sum(axis=1)
+    bed_force = float(np.sum(per_edge[tags_arr == "bed"]))
+    wall_force = float(np.sum(per_edge[tags_arr == "wall"]))
     discharge = float(np.sum(areas * u[tri].mean(axis=1)))
     return SectionSolution(
         mesh=mesh,
