@@ -88,6 +88,7 @@ def test_rectangle_half_with_grading(foam: FoamEnvironment, tmp_path: Path) -> N
     pts = read_points(tmp_path / "case")
     dz = np.diff(np.unique(np.round(pts[:, 2], 12)))
     dy = np.diff(np.unique(np.round(pts[:, 1], 12)))
+    assert r.max_non_orthogonality_deg == pytest.approx(0.0, abs=1e-6)  # all right angles
     assert dz[-1] / dz[0] == pytest.approx(0.5, rel=1e-9)  # wall cell / centreline cell
     assert dy[-1] / dy[0] == pytest.approx(0.25, rel=1e-9)  # surface cell / bed cell
 
@@ -107,6 +108,8 @@ def test_trapezoid_half(foam: FoamEnvironment, tmp_path: Path) -> None:
     assert r.patch_areas_m2["walls"] / L == pytest.approx(math.sqrt(2.0), rel=GEOMETRY_RTOL)
     assert r.patch_areas_m2["surface"] / L == pytest.approx(2.0, rel=GEOMETRY_RTOL)
     assert r.patch_areas_m2["symmetry"] / L == pytest.approx(1.0, rel=GEOMETRY_RTOL)
+    # horizontal layers against a 45 deg bank: faces at most 90 - 45 deg off orthogonal
+    assert 0.0 < r.max_non_orthogonality_deg < 45.0
 
 
 @pytest.mark.openfoam
@@ -129,6 +132,10 @@ def test_surveyed_gully(foam: FoamEnvironment, tmp_path: Path) -> None:
     assert r.patch_areas_m2["surface"] / L == pytest.approx(width, rel=GEOMETRY_RTOL)
     assert r.patch_areas_m2["upstream"] == pytest.approx(area, rel=1e-8)
     assert set(r.patch_types) == {"bed", "surface", "upstream", "downstream"}
+    # quality of gmsh's smoothed, simply recombined mesh (measured 20 deg and 0.67): far from
+    # OpenFOAM's limits (70 deg, 4), so no non-orthogonal correction is needed
+    assert r.max_non_orthogonality_deg < 30.0
+    assert r.max_skewness < 1.0
     assert r.patch_types["bed"] == "wall" and r.patch_types["upstream"] == "cyclic"
 
 

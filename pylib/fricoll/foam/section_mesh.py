@@ -83,7 +83,13 @@ def _grading(name: str, value: float, meaning: str) -> list[str]:
 
 @dataclass(frozen=True)
 class BlockSection:
-    """A rectangle or trapezoid meshed by blockMesh (half section, symmetry at z = 0)."""
+    """A rectangle or trapezoid meshed by blockMesh (half section, symmetry at z = 0).
+
+    One block: horizontal layers, the lines across them turning from vertical at the
+    centreline to the bank. Next to a bank at angle a the faces are non-orthogonal by up to
+    90 - a degrees (measured 44.9 at 45, 59.8 at 30, 69.8 at 20 deg), so below about 45 deg
+    mesh the trapezoid as a :class:`SurveyedSection` of its four corners instead.
+    """
 
     shape: Literal["rectangular", "trapezoidal"]
     width: float  #: between the sidewalls (rectangle) or bed width (trapezoid) [m]
@@ -196,6 +202,14 @@ def write_block_mesh_dict(case: Path, mesh: BlockSection) -> Path:
 # --- surveyed sections: gmsh, then our polyMesh writer --------------------------------------
 
 
+#: gmsh options set after the algorithm choice (Frontal-Delaunay for quads, 8, or for
+#: triangles, 6): 10 smoothing passes and the simple recombination (0), which leaves a few
+#: triangles but, on the test gully (cell 0.15 m, 0.05 m at the bed), halves checkMesh's
+#: maximum non-orthogonality against Blossom (20 deg against 46 deg; skewness 0.67 against
+#: 0.98; tests/test_section_mesh.py)
+GMSH_OPTIONS: dict[str, float] = {"Mesh.Smoothing": 10, "Mesh.RecombinationAlgorithm": 0}
+
+
 @dataclass(frozen=True)
 class PlanarMesh:
     """A 2-D mesh in the (z, y) plane: nodes, counter-clockwise elements, labelled edges."""
@@ -253,6 +267,8 @@ def mesh_polygon(
             gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
         gmsh.option.setNumber("Mesh.Algorithm", 8 if quads else 6)
         gmsh.option.setNumber("Mesh.RecombineAll", 1 if quads else 0)
+        for key, value in GMSH_OPTIONS.items():
+            gmsh.option.setNumber(key, value)
         gmsh.model.mesh.generate(2)
         tags, coords, _ = gmsh.model.mesh.getNodes()
         index = {int(t): i for i, t in enumerate(tags)}
@@ -488,6 +504,8 @@ class MeshReport:
     patch_areas_m2: dict[str, float]  #: sum of the face areas of each patch
     patch_faces: dict[str, int]
     patch_types: dict[str, str]
+    max_non_orthogonality_deg: float  #: checkMesh's "Mesh non-orthogonality Max"
+    max_skewness: float  #: checkMesh's "Max skewness"
     check_log: str
 
     @property
@@ -524,6 +542,8 @@ _PATCH = re.compile(
     re.M | re.S,
 )
 _FACE = re.compile(r"(\d+)\(([\d ]+)\)")
+_NON_ORTHO = re.compile(r"Mesh non-orthogonality Max: ([-+.\deE]+)")
+_SKEW = re.compile(r"Max skewness = ([-+.\deE]+)")
 
 
 def read_mesh_report(case: Path) -> MeshReport:
@@ -532,8 +552,11 @@ def read_mesh_report(case: Path) -> MeshReport:
 
     log = (case / "log.checkMesh").read_text()
     cells, volume = _CELLS.search(log), _VOLUME.search(log)
-    if cells is None or volume is None:
-        raise FricollError(f"{case}/log.checkMesh: no cell count or total volume")
+    ortho, skew = _NON_ORTHO.search(log), _SKEW.search(log)
+    if cells is None or volume is None or ortho is None or skew is None:
+        raise FricollError(
+            f"{case}/log.checkMesh: no cell count, total volume, non-orthogonality or skewness"
+        )
     pts = read_points(case)
     d = case / "constant" / "polyMesh"
     raw = (d / "faces").read_text()
@@ -555,6 +578,8 @@ def read_mesh_report(case: Path) -> MeshReport:
         patch_areas_m2=areas,
         patch_faces=nfaces,
         patch_types=types,
+        max_non_orthogonality_deg=float(ortho.group(1)),
+        max_skewness=float(skew.group(1).rstrip(".")),
         check_log=log,
     )
 
