@@ -468,11 +468,11 @@ _SCHEMES = (
 )
 
 
-def write_mesh_case(case: Path, mesh: SectionMesh) -> None:
+def write_mesh_case(case: Path, mesh: SectionMesh) -> tuple[str, ...]:
     """A case holding only the mesh: ``system/controlDict`` (ASCII output), empty
     ``fvSchemes`` and ``fvSolution`` (checkMesh reads them) and, for
     blockMesh, ``system/sceneValues`` with :func:`mesh_values` and the blockMeshDict; for a
-    surveyed section ``constant/polyMesh``."""
+    surveyed section ``constant/polyMesh``; returns :func:`write_mesh`'s applications."""
     system = case / "system"
     system.mkdir(parents=True, exist_ok=True)
 
@@ -487,10 +487,20 @@ def write_mesh_case(case: Path, mesh: SectionMesh) -> None:
     if isinstance(mesh, BlockSection):
         values = "".join(f"{k:<24}{v};\n" for k, v in mesh_values(mesh).items())
         (system / "sceneValues").write_text(banner("sceneValues") + values + _FOOTER)
+    return write_mesh(case, mesh)
+
+
+def write_mesh(case: Path, mesh: SectionMesh) -> tuple[str, ...]:
+    """Write the mesh files of ``mesh`` into a case and return the applications that must
+    run to make ``constant/polyMesh``: ``("blockMesh",)`` for a rectangle or trapezoid (whose
+    blockMeshDict reads :func:`mesh_values` from ``system/sceneValues``, which the caller
+    writes), ``()`` for a surveyed section (polyMesh written here)."""
+    if isinstance(mesh, BlockSection):
         write_block_mesh_dict(case, mesh)
-    else:
-        planar, _half = surveyed_planar_mesh(mesh)
-        write_poly_mesh(case, extrude(planar, mesh.slope_length()))
+        return ("blockMesh",)
+    planar, _half = surveyed_planar_mesh(mesh)
+    write_poly_mesh(case, extrude(planar, mesh.slope_length()))
+    return ()
 
 
 @dataclass(frozen=True)
@@ -522,10 +532,10 @@ def build_mesh(
     work = env.new_work_case(label)
     case = work if work is not None else dest
     try:
-        write_mesh_case(case, mesh)
+        apps = write_mesh_case(case, mesh)
         env.hand_over(case)
-        if isinstance(mesh, BlockSection):
-            run_app(env, "blockMesh", case)
+        for app in apps:
+            run_app(env, app, case)
         run_app(env, "checkMesh", case, args=("-constant",))
         if work is not None:
             env.retrieve(case, dest, None)
