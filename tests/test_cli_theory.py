@@ -402,3 +402,18 @@ def test_special_files_are_refused_at_once(
         path = Path("/dev/zero")
     rc, out, err = call(capsys, "theory", str(path))
     assert rc == 2 and out == "" and "a scene must be a regular file" in err
+
+
+def test_composite_refused_for_a_verification_closure(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    scene = tmp_path / "newtonian.toml"
+    scene.write_text(
+        'name = "film"\n[material]\nparticle_density = 2500.0\nfluid_density = 1000.0\n'
+        "fluid_viscosity = 1e-3\nparticle_diameter = 3e-3\nsolid_fraction = 0.6\n"
+        'friction_angle = 30.0\n[model]\nclosure = "newtonian"\nviscosity = 1.0\n'
+        "[channel]\nslope = 25.0\ndepth = 0.01\n"
+    )
+    rc, _, err = call(capsys, "theory", str(scene), "--composite", str(tmp_path / "c.csv"))
+    assert rc == 2 and "--composite" in err and "'newtonian'" in err
+    assert not (tmp_path / "c.csv").exists()

@@ -63,6 +63,11 @@ def _write_composite(scene: Scene, path: Path, points: int) -> Path:
 
     from fricoll.core.boundary_layer import LayerParameters, composite_profile, for_depth
 
+    if scene.model.closure not in ("frictional-collisional", "mu-i"):
+        raise ValueError(
+            f"--composite: the collisional free-surface layer (the paper's appendix) is a "
+            f"granular one; [model] closure = {scene.model.closure!r} has none"
+        )
     p = LayerParameters.from_scene(scene)
     prof = composite_profile(p, for_depth(p, scene.channel.depth), n=points)
     path.parent.mkdir(parents=True, exist_ok=True)

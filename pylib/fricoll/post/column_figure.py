@@ -45,7 +45,10 @@ def _columns(profile: pd.DataFrame | Mapping[str, Any]) -> dict[str, Any]:
 
 def theory_label(scene: Scene) -> str:
     """Legend name of the analytic profile of the scene's closure."""
-    return "theory (30)" if scene.model.closure == "frictional-collisional" else "theory (Bagnold)"
+    return {
+        "frictional-collisional": "theory (30)",
+        "mu-i": "theory (Bagnold)",
+    }.get(scene.model.closure, "theory (exact film)")
 
 
 def theory_points(ref: Any, h: float, n: int = 300) -> tuple[Any, Any]:
