@@ -393,6 +393,29 @@ def test_rough_walls_discharge_tends_to_1d_as_the_channel_widens() -> None:
     assert ratios[-1] == pytest.approx(1.0, abs=0.02)
 
 
+def test_scene_closures_plug_in_through_the_local_law() -> None:
+    """The scene's own laws (LocalLaw of the OpenFOAM source) through the SceneLaw adapter."""
+    base = default_scene()
+    h = base.channel.depth
+    m = rectangle_mesh(2 * h, h, 32, 32, half=True)
+    sc = base.with_values({"model.closure": "newtonian", "model.viscosity": 2.0})
+    ld = scene_loading(sc)
+    s = balanced(solve_section(m, SceneLaw(LocalLaw.from_scene(sc)), ld))
+    # G = rho g sin(theta), mu = 2 Pa s in the series; 32 x 32 half cells of the W = 2h
+    # rectangle are the 32-cell mesh of the convergence test scaled: error 7e-4 there
+    Q = oc.newtonian_discharge(2 * h, h, ld.G, 2.0)
+    assert 2 * s.discharge == pytest.approx(Q, rel=1e-3)
+    sc = base.with_values(
+        {"model.closure": "bingham", "model.viscosity": 2.0, "model.yield_stress": 200.0}
+    )
+    law = LocalLaw.from_scene(sc)
+    via_scene = balanced(solve_section(m, SceneLaw(law), ld))
+    mine = balanced(solve_section(m, BinghamLaw(200.0, 2.0, law.gd_reg), ld))
+    # the same regularised law written twice (the cap is not reached: tau_y/gd_r/rho = 3.6
+    # m^2/s < nu_max): the same discrete solution to round-off
+    assert via_scene.discharge == pytest.approx(mine.discharge, rel=1e-10)
+
+
 # --- smooth (Coulomb) walls ------------------------------------------------------------------
 
 
