@@ -109,3 +109,27 @@ def mu_i_scene_dicts(draw: st.DrawFn) -> dict[str, Any]:
 def mu_i_scenes() -> st.SearchStrategy[Scene]:
     """Valid mu(I) scenes."""
     return mu_i_scene_dicts().map(lambda d: parse_scene(d, source="hypothesis.toml"))
+
+
+FILM_DEPTH = 0.01  #: m, depth of the verification films (tests/test_viscoplastic*.py)
+
+
+def film_scene(closure: str, **model: Any) -> Scene:
+    """A 1 cm film of the verification closure ``closure`` at 25 deg (``solver={...}`` too)."""
+    solver = model.pop("solver", {})
+    return parse_scene(
+        {
+            "name": f"{closure}-film",
+            "material": {
+                "particle_density": 2500.0,
+                "fluid_density": 1000.0,
+                "fluid_viscosity": 1e-3,
+                "particle_diameter": 1e-3,
+                "solid_fraction": 0.5,
+                "friction_angle": 25.0,
+            },
+            "model": {"closure": closure, **model},
+            "channel": {"slope": 25.0, "depth": FILM_DEPTH},
+            "solver": solver,
+        }
+    )

@@ -14,35 +14,18 @@ from scipy.integrate import quad
 from fricoll.core import numerics
 from fricoll.core.local_law import LocalLaw
 from fricoll.core.reference import graded_faces, reference
-from fricoll.core.scene import Scene, parse_scene
 from fricoll.core.summary import theory_summary
 from fricoll.core.viscoplastic import ViscoplasticFlow, viscoplastic_flow
 from fricoll.solvers.direct import solve_direct
+from strategies import FILM_DEPTH, film_scene
 
 # rho = 0.5 * 2500 + 0.5 * 1000 = 1750 kg/m^3; G = rho g sin(25 deg) = 1750 * 9.81 * 0.4226183
 G_HAND = 1750.0 * 9.81 * 0.42261826174  # = 7255.2990 Pa/m
-H = 0.01  # m
+H = FILM_DEPTH  # m
 TAU0 = G_HAND * H  # bed stress 72.553 Pa
 
 
-def scene(closure: str, **model: Any) -> Scene:
-    solver = model.pop("solver", {})
-    return parse_scene(
-        {
-            "name": f"{closure}-film",
-            "material": {
-                "particle_density": 2500.0,
-                "fluid_density": 1000.0,
-                "fluid_viscosity": 1e-3,
-                "particle_diameter": 1e-3,
-                "solid_fraction": 0.5,
-                "friction_angle": 25.0,
-            },
-            "model": {"closure": closure, **model},
-            "channel": {"slope": 25.0, "depth": H},
-            "solver": solver,
-        }
-    )
+scene = film_scene
 
 
 def test_newtonian_discharge_by_hand() -> None:

@@ -13,9 +13,10 @@ import pytest
 from fricoll.api import run_scene
 from fricoll.core.numerics import discharge_tolerance
 from fricoll.core.reference import reference
-from fricoll.core.scene import Scene, parse_scene
+from fricoll.core.scene import Scene
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.solvers.direct import solve_direct
+from strategies import film_scene
 
 # the scene of test_viscoplastic.py: rho = 1750 kg/m^3, slope 25 deg, h = 0.01 m
 TAU0 = 1750.0 * 9.81 * 0.42261826174 * 0.01  # bed stress G h [Pa]
@@ -23,22 +24,7 @@ TAU0 = 1750.0 * 9.81 * 0.42261826174 * 0.01  # bed stress G h [Pa]
 DISCRETE = {"newtonian": 1e-5}
 
 
-def scene(closure: str, **model: Any) -> Scene:
-    return parse_scene(
-        {
-            "name": f"{closure}-film",
-            "material": {
-                "particle_density": 2500.0,
-                "fluid_density": 1000.0,
-                "fluid_viscosity": 1e-3,
-                "particle_diameter": 1e-3,
-                "solid_fraction": 0.5,
-                "friction_angle": 25.0,
-            },
-            "model": {"closure": closure, **model},
-            "channel": {"slope": 25.0, "depth": 0.01},
-        }
-    )
+scene = film_scene
 
 
 pytestmark = pytest.mark.openfoam

@@ -48,22 +48,26 @@ _CLOSURE_WORDS = {
 }
 #: magnitudes OpenFOAM reads back as the same double (strtod range with margin; VSMALL 1e-300)
 FOAM_NUMBER_RANGE = (1e-290, 1e290)
-_HEADER = r"""/*--------------------------------*- C++ -*----------------------------------*\
+_BANNER = r"""/*--------------------------------*- C++ -*----------------------------------*\
 | =========                 |                                                 |
 | \\      /  F ield         | OpenFOAM: The Open Source CFD Toolbox           |
 |  \\    /   O peration     | Version:  v1912                                 |
 |   \\  /    A nd           | Website:  www.openfoam.com                      |
 |    \\/     M anipulation  |                                                 |
 \*---------------------------------------------------------------------------*/
-FoamFile
-{{
-    version     2.0;
-    format      ascii;
-    class       dictionary;
-    object      {object};
-}}
-// * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * //
 """
+_SEPARATOR = "// * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * //\n"
+
+
+def foam_header(obj: str, cls: str = "dictionary", location: str | None = None) -> str:
+    """The banner and ``FoamFile`` header of OpenFOAM's tutorials, for a generated file."""
+    loc = f'    location    "{location}";\n' if location else ""
+    return (
+        f"{_BANNER}FoamFile\n{{\n    version     2.0;\n    format      ascii;\n"
+        f"    class       {cls};\n{loc}    object      {obj};\n}}\n{_SEPARATOR}"
+    )
+
+
 _FOOTER = "// ************************************************************************* //\n"
 
 
@@ -95,7 +99,7 @@ class CodedSource:
             body = text.rstrip("\n")
             blocks.append(f"{key}\n#{{\n{body}\n#}};\n" if body else f"{key}\n#{{\n#}};\n")
         return (
-            _HEADER.format(object="granularStressCode")
+            foam_header("granularStressCode")
             + "// The C++ of fricoll's granular stress (foamcase/granularStress/ in fricoll),\n"
             "// identical for every scene. #include'd by system/fvOptions.\n\n"
             + "\n".join(blocks)
@@ -204,7 +208,7 @@ _GROUPS = (
 def values_dictionary(scene: Scene, values: dict[str, str]) -> str:
     """Text of ``system/sceneValues``."""
     lines = [
-        _HEADER.format(object="sceneValues"),
+        foam_header("sceneValues"),
         f"// Numbers of the fricoll scene {scene.name} (scene.toml), SI units. The other",
         "// dictionaries read them with #include and $name; edit them here.",
         "",

@@ -45,27 +45,10 @@ from fricoll.core.section_geometry import (
     trapezoid,
 )
 from fricoll.core.theory import FloatArray
+from fricoll.foam.case import foam_header
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.runner import run_app
 
-_BANNER = r"""/*--------------------------------*- C++ -*----------------------------------*\
-| =========                 |                                                 |
-| \\      /  F ield         | OpenFOAM: The Open Source CFD Toolbox           |
-|  \\    /   O peration     | Version:  v1912                                 |
-|   \\  /    A nd           | Website:  www.openfoam.com                      |
-|    \\/     M anipulation  |                                                 |
-\*---------------------------------------------------------------------------*/
-FoamFile
-{{
-    version     2.0;
-    format      ascii;
-    class       {cls};
-    location    "{location}";
-    object      {obj};
-}}
-// * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * * //
-
-"""
 _FOOTER = "\n// ************************************************************************* //\n"
 
 
@@ -399,7 +382,7 @@ def extrude(planar: PlanarMesh, length: float) -> PolyMesh:
 
 
 def _foam_file(cls: str, obj: str, body: str, note: str = "") -> str:
-    head = _BANNER.format(cls=cls, location="constant/polyMesh", obj=obj)
+    head = foam_header(obj, cls, location="constant/polyMesh") + "\n"
     return head + (f"// {note}\n\n" if note else "") + body + _FOOTER
 
 
@@ -477,7 +460,7 @@ def write_mesh_case(case: Path, mesh: SectionMesh) -> tuple[str, ...]:
     system.mkdir(parents=True, exist_ok=True)
 
     def banner(obj: str) -> str:
-        return _BANNER.format(cls="dictionary", location="system", obj=obj)
+        return foam_header(obj, location="system") + "\n"
 
     (system / "controlDict").write_text(banner("controlDict") + _CONTROL + _FOOTER)
     # checkMesh reads both; a mesh needs no schemes or solvers
