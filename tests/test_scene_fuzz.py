@@ -32,7 +32,7 @@ from fricoll.core.scene import (
     Solver,
     parse_scene,
 )
-from fricoll.foam.case import case_values, coded_source
+from fricoll.foam.case import case_values
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 BASES: dict[str, dict[str, Any]] = {
@@ -55,7 +55,6 @@ KEYS: list[tuple[str | None, str]] = [
         for f in dataclasses.fields(cls)
     ),
 ]
-CODE = coded_source()
 NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?(?:nan|inf)", re.I)
 #: every scalar dictionary number of a valid scene lies within these magnitudes
 MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-200, 1e200
@@ -138,7 +137,7 @@ def _names_key(message: str, key: str) -> bool:
 
 
 def _check_case_numbers(scene: Scene) -> None:
-    entries = case_values(scene, CODE)
+    entries = case_values(scene)
     for name, text in entries.items():
         tokens = NUMBER.findall(text)
         if re.fullmatch(NUMBER, text.strip()):  # a scalar: finite and representable

@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from fricoll.core.numerics import shear_rate_floor, viscosity_cap
-from fricoll.core.reference import reference
+from fricoll.core.reference import Reference, reference
 from fricoll.core.scene import VISCOUS_CLOSURES, Scene
 from fricoll.core.theory import FloatArray
 
@@ -58,9 +58,9 @@ class LocalLaw:
     tau_y_k: float = 0.0  #: tau_y/rho [m^2/s^2] (bingham)
 
     @classmethod
-    def from_scene(cls, scene: Scene) -> LocalLaw:
+    def from_scene(cls, scene: Scene, ref: Reference | None = None) -> LocalLaw:
         m, c, mod = scene.material, scene.channel, scene.model
-        ref = reference(scene)
+        ref = ref or reference(scene)
         viscous = mod.closure in VISCOUS_CLOSURES
         return cls(
             mu_i=mod.closure == "mu-i",

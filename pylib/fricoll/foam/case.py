@@ -140,11 +140,11 @@ def initial_field(scene: Scene, ref: Reference) -> str:
     return f"nonuniform List<vector>\n{len(u)}\n(\n{body}\n)"
 
 
-def case_values(scene: Scene, code: CodedSource | None = None) -> dict[str, str]:
-    """Every entry of ``system/sceneValues`` for ``scene``: OpenFOAM name -> text."""
-    del code  # the values do not depend on the C++ (kept for callers that pass it)
+def case_values(scene: Scene, ref: Reference | None = None) -> dict[str, str]:
+    """Every entry of ``system/sceneValues`` for ``scene``: OpenFOAM name -> text
+    (``ref``: the scene's analytic reference, if the caller has it already)."""
     m, c, mod, s = scene.material, scene.channel, scene.model, scene.solver
-    ref = reference(scene)
+    ref = ref or reference(scene)
     viscous = mod.closure in VISCOUS_CLOSURES
     numbers = {
         "depth": c.depth,
@@ -224,10 +224,14 @@ def values_dictionary(scene: Scene, values: dict[str, str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_case(scene: Scene, case: Path, code: CodedSource | None = None) -> Path:
-    """Write ``scene`` as an OpenFOAM case in ``case`` (created; must not hold another case)."""
+def write_case(
+    scene: Scene, case: Path, code: CodedSource | None = None, ref: Reference | None = None
+) -> Path:
+    """Write ``scene`` as an OpenFOAM case in ``case`` (created; must not hold another case);
+    ``code`` and ``ref`` (the C++ and the analytic reference) when the caller has them."""
     code = code or coded_source()
-    values = case_values(scene)
+    ref = ref or reference(scene)
+    values = case_values(scene, ref)
     template = foamcase_dir() / "template"
     case.mkdir(parents=True, exist_ok=True)
     for src in sorted(template.rglob("*")):
@@ -241,7 +245,6 @@ def write_case(scene: Scene, case: Path, code: CodedSource | None = None) -> Pat
     (case / VALUES_FILE).write_text(values_dictionary(scene, values))
     (case / CODE_FILE).write_text(code.dictionary())
     (case / "scene.toml").write_text(scene_to_toml(scene))
-    ref = reference(scene)
     meta = {
         "fricoll_version": __version__,
         "scene": scene.name,

@@ -22,7 +22,7 @@ import numpy as np
 from fricoll.base.errors import FricollError, SolverError
 from fricoll.core.local_law import LocalLaw
 from fricoll.core.numerics import discharge_tolerance, residual_tolerance, yield_excess
-from fricoll.core.reference import reference
+from fricoll.core.reference import Reference, reference
 from fricoll.core.scene import Scene
 from fricoll.foam.case import coded_source, write_case
 from fricoll.foam.environment import FoamEnvironment
@@ -160,7 +160,7 @@ def run_column(
     ref = reference(scene)
     code = coded_source()
     t = time.perf_counter()
-    write_case(scene, case, code)
+    write_case(scene, case, code, ref)
     timings["write_case_s"] = time.perf_counter() - t
     t = time.perf_counter()
     compiled = ensure_library(env, code, case, notify=notify)
@@ -210,7 +210,7 @@ def run_column(
     local = collect(case) if collect is not None else case
     timings["collect_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    result = evaluate(scene, local)
+    result = evaluate(scene, local, ref)
     timings["read_results_s"] = time.perf_counter() - t
     profile = result.pop("_profile")
     summary: dict[str, Any] = {
@@ -242,13 +242,13 @@ def _discharge_change(qs: list[float]) -> float:
     return abs(qs[-1] - qs[-2]) / max(abs(qs[-1]), 1e-300)
 
 
-def evaluate(scene: Scene, case: Path) -> dict[str, Any]:
+def evaluate(scene: Scene, case: Path, ref: Reference | None = None) -> dict[str, Any]:
     """Compare the case's final velocity with the theory: cell means, discharge, bed stress."""
     faces = face_heights(case)
     u = read_vector_field(latest_time(case) / "U")[:, 0]
     if u.size != faces.size - 1:
         raise FricollError(f"{case}: {u.size} cell values for {faces.size - 1} cells")
-    ref = reference(scene)
+    ref = ref or reference(scene)
     h = scene.channel.depth
     dy = np.diff(faces)
     yc = 0.5 * (faces[:-1] + faces[1:])
@@ -256,7 +256,7 @@ def evaluate(scene: Scene, case: Path) -> dict[str, Any]:
     q = float(np.sum(u * dy))
     rel = (u - u_th) / u_th
     interior = yc / h <= INTERIOR_FRACTION
-    law = LocalLaw.from_scene(scene)
+    law = LocalLaw.from_scene(scene, ref)
     gd_bed = u[0] / (yc[0] - faces[0])
     tau_bed = float(law.total_stress(gd_bed, law.sigma_eff(faces[0])))
     return {

@@ -18,13 +18,13 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 from fricoll.core.scene import Scene
+from fricoll.foam.column import INTERIOR_FRACTION
 from fricoll.post.mpl import Target
 
 if TYPE_CHECKING:
     import pandas as pd
 
 PROFILE_COLUMNS = ("y_m", "u_foam_m_s", "u_theory_m_s", "rel_error", "y_low_m", "y_high_m")
-INTERIOR_FRACTION = 0.9  #: cells with y/h <= 0.9 are interior (as in ``fricoll run``)
 TOP_FRACTION = 0.1  #: the top panel shows h - y <= 0.1 h
 BED_CELLS = 8  #: cells shown in the bed panel
 MARKERS = 40  #: OpenFOAM cells marked in the whole-profile panel
