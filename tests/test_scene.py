@@ -123,6 +123,9 @@ def test_minimal_scene_and_defaults() -> None:
     # the numerical tables (OpenFOAM run settings): every key defaulted, with its declared value
     for table, cls in (("mesh", Mesh), ("solver", Solver)):
         for key, value in asdict(cls()).items():
+            if value is None:  # the section keys: resolved only for a cross-section
+                assert f"{table}.{key}" not in d, key
+                continue
             assert d[f"{table}.{key}"] == value, key
     # k defaults to tan(friction_angle) and is reported as a default too
     assert math.isclose(d["model.friction_coefficient"], 1 / math.sqrt(3), rel_tol=1e-12)

@@ -60,7 +60,13 @@ NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?(?:nan|inf)
 MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-200, 1e200
 #: entries that are exactly 0 where the closure does not use them (the verification closures'
 #: viscosity and yield stress; the fluid viscosity under newtonian and bingham)
-ZERO_WHEN_UNUSED = ("closureViscosity", "yieldStress", "fluidKinematicViscosity")
+ZERO_WHEN_UNUSED = (
+    "closureViscosity",
+    "yieldStress",
+    "fluidKinematicViscosity",
+    "wallFriction",
+    "slipVelocityFloor",
+)
 PER_KEY = settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
 
 

@@ -5,19 +5,37 @@
 // written: for each face the shear rate comes from the face gradient (the
 // interpolated cell gradient with its normal part replaced by snGrad), the
 // effective normal stress from the face height. With linearization newton the
-// implicit part uses the tangent viscosity nuT = (dtau/dgammaDot)/rho and the
-// difference to the secant viscosity nuS = tau/(rho gammaDot) is an explicit
-// flux along the flow direction e (the downslope direction of the uniform
-// channel), so that at convergence the face stress is exactly rho nuS gradU:
-//     S(U) = div(nuT grad U) + div((nuS - nuT) e (e & snGrad(U_old)))
+// implicit part uses the face's tangent coefficient nuA and the difference to
+// the secant viscosity nuS = tau/(rho gammaDot) is an explicit flux along the
+// flow direction e (the downslope direction of the uniform channel), so that
+// at convergence the face stress is exactly rho nuS gradU:
+//     S(U) = div(nuA grad U) + div((nuS - nuA) e (e & snGrad(U_old)))
 //          + div(nuS dev2(T(grad U)))   (explicit transpose part, picard only)
+// The tangent of the stress vector nuS(|g|) g of u = U & e (g = grad u) is the
+// tensor nuS I + (nuT - nuS) n n, n = g/|g|, nuT = (dtau/dgammaDot)/rho: stiff
+// (nuT) along the gradient, soft (nuS) across it. Its normal-normal part on a
+// face of unit normal nf is nuA = c2 nuT + (1 - c2) nuS, c2 = (nf & n)^2. In
+// the 1-D column every shearing face has nf parallel to g (c2 = 1, nuA = nuT);
+// in a cross-section an isotropic nuT under-damps the faces along the isovels
+// and the iterations oscillate. Faces normal to e (the cyclic pair) carry no
+// shear in fully developed flow and keep nuT, as where g = 0.
 // Restricting the correction to e keeps the cross-stream components, which the
 // tangent would under-damp (nuT << nuS where friction dominates), implicit;
-// it is exact for unidirectional flow, u = u(y) e. For the same reason the
-// explicit transpose part, which is zero for u = u(y) e but acts on the
+// it is exact for unidirectional flow, u = u(y, z) e. For the same reason the
+// explicit transpose part, which is zero for u = u(y, z) e but acts on the
 // cross-stream component like an explicit diffusion of coefficient nuS >> nuT
 // (unstable), is left out with newton; picard keeps the standard form with
-// nuX = nuS. Use picard for general flows.
+// nuX = nuS.
+//
+// Smooth walls (Coulomb sliding, Jop, Forterre & Pouliquen 2005): on the
+// patches "slidingPatches" (slip for U, so no viscous flux) the wall shear
+// stress mu_w sigma' u/sqrt(u^2 + uR^2), u = U & e of the wall cell, acts
+// against the slip; implicit in U through its secant coefficient.
+//
+// Forces: once per iteration the shear force of every wall patch on the flow
+// (viscous flux plus sliding friction) and the weight's downslope component
+// are printed, "fricoll: forces [N] weight W <patch> F ...": at convergence
+// they balance to the solver's residual.
 (void)fieldi;
 const fricoll::StressLaw law(coeffs_);
 const fvMesh& mesh = mesh_;
@@ -63,15 +81,112 @@ forAll(nuS.boundaryField(), patchi)
     }
 }
 
+const vector e(law.flowDirection);
+if (law.newton)
+{
+    // anisotropic tangent: nuA = c2 nuT + (1 - c2) nuS on each face (see above)
+    const surfaceVectorField gu(gradUf & e);
+    forAll(nuT, facei)
+    {
+        const scalar g2 = magSqr(gu[facei]);
+        if (g2 > VSMALL && mag(nf[facei] & e) < 0.5)
+        {
+            const scalar c2 = sqr(nf[facei] & gu[facei])/g2;
+            nuT[facei] = c2*nuT[facei] + (1 - c2)*nuS[facei];
+        }
+    }
+    forAll(nuT.boundaryField(), patchi)
+    {
+        fvsPatchScalarField& pT = nuT.boundaryFieldRef()[patchi];
+        const fvsPatchScalarField& pS = nuS.boundaryField()[patchi];
+        const fvsPatchVectorField& pG = gu.boundaryField()[patchi];
+        const fvsPatchVectorField& pN = nf.boundaryField()[patchi];
+        forAll(pT, i)
+        {
+            const scalar g2 = magSqr(pG[i]);
+            if (g2 > VSMALL && mag(pN[i] & e) < 0.5)
+            {
+                const scalar c2 = sqr(pN[i] & pG[i])/g2;
+                pT[i] = c2*pT[i] + (1 - c2)*pS[i];
+            }
+        }
+    }
+}
+
 eqn += fvm::laplacian(nuT, U);
 if (law.newton)
 {
-    const vector e(law.flowDirection);
     eqn += fvc::div((nuS - nuT)*mesh.magSf()*(e*(e & snGradU)));
 }
 else
 {
     eqn += fvc::div(mesh.Sf() & (nuS*dev2(T(gradUf))));
+}
+
+// Coulomb sliding on the smooth-wall patches, and the force report
+const wordList sliding(coeffs_.get<wordList>("slidingPatches"));
+const scalar muW = coeffs_.get<scalar>("wallFriction");
+const scalar uR = coeffs_.get<scalar>("slipVelocityFloor");
+const scalar nuFluid = coeffs_.get<scalar>("fluidKinematicViscosity");
+volScalarField::Internal slideCoeff
+(
+    IOobject("fricollSlideCoeff", mesh.time().timeName(), mesh),
+    mesh,
+    dimensionedScalar(dimless/dimTime, Zero)
+);
+const fvBoundaryMesh& patches = mesh.boundary();
+labelHashSet slidingIds;
+for (const word& name : sliding)
+{
+    const label patchi = patches.findPatchID(name);
+    if (patchi < 0)
+    {
+        FatalIOErrorInFunction(coeffs_)
+            << "entry 'slidingPatches': no patch " << name << exit(FatalIOError);
+    }
+    slidingIds.insert(patchi);
+}
+if (muW < 0 || (slidingIds.size() && !(uR > 0)))
+{
+    FatalIOErrorInFunction(coeffs_)
+        << "entries 'wallFriction' = " << muW << " (>= 0) and 'slipVelocityFloor' = "
+        << uR << " (> 0 with sliding patches)" << exit(FatalIOError);
+}
+OStringStream forces;
+forces << "fricoll: forces [N] weight "
+    << law.rho*law.g*law.sinTheta*gSum(mesh.V().field());
+forAll(patches, patchi)
+{
+    if (!isA<wallFvPatch>(patches[patchi]))
+    {
+        continue;
+    }
+    const labelUList& cells = patches[patchi].faceCells();
+    const scalarField& magSf = patches[patchi].magSf();
+    const vectorField& pC = Cf.boundaryField()[patchi];
+    // viscous flux out of the flow through the wall (zero on a slip wall)
+    scalar force = -law.rho*sum
+    (
+        (nuS.boundaryField()[patchi] + nuFluid)*(snGradU.boundaryField()[patchi] & e)*magSf
+    );
+    if (slidingIds.found(patchi))
+    {
+        forAll(cells, i)
+        {
+            const label c = cells[i];
+            const scalar u = U[c] & e;
+            const scalar tauK = muW*law.sigmaEff(pC[i].y())/law.rho;  // [m^2/s^2]
+            const scalar root = Foam::sqrt(u*u + uR*uR);
+            slideCoeff[c] += tauK*magSf[i]/(root*mesh.V()[c]);
+            force += law.rho*tauK*magSf[i]*u/root;
+        }
+    }
+    forces << " " << patches[patchi].name() << " " << returnReduce(force, sumOp<scalar>());
+}
+Info<< forces.str().c_str() << nl;
+if (slidingIds.size())
+{
+    eqn -= fvm::Sp(slideCoeff, U);
 }
 
 // The granular viscosity as a cell field "nuGranular" [m^2/s] (the mean of the

@@ -55,6 +55,8 @@ Usage
 
 #include "fvc.H"
 #include "fvm.H"
+#include "wallFvPatch.H"
+#include "OStringStream.H"
 
 namespace Foam
 {

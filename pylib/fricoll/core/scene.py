@@ -42,6 +42,16 @@ GRANULAR_CLOSURES = ("frictional-collisional", "mu-i")
 RADIAL_DISTRIBUTIONS = ("carnahan-starling", "lun-savage")
 LINEARIZATIONS = ("newton", "picard")
 INITIAL_FIELDS = ("rest", "theory", "twice-theory")
+SIDEWALLS = ("rough", "smooth", "frictionless")
+SHAPES = ("rectangular", "trapezoidal", "surveyed")
+#: [mesh] defaults of a cross-section (docs/benchmarks.md, "Sections: run time against error")
+SECTION_MESH_DEFAULTS: dict[str, Any] = {
+    "cells_across": 40,
+    "cells_depth": 40,
+    "grading_across": 0.25,
+    "grading_depth": 1.0,
+    "bed_cell_ratio": 0.5,
+}
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}\Z")  # \Z: no trailing newline
 
 
@@ -95,11 +105,23 @@ class Model:
 
 @dataclass(frozen=True)
 class Channel:
-    """Inclined rough channel, infinitely wide."""
+    """Inclined rough channel: infinitely wide (the 1-D column) unless ``width`` or
+    ``section`` makes it a cross-section with sidewalls or banks (docs/model.md §11)."""
 
     slope: float  #: theta [deg]
-    depth: float  #: h [m]
+    depth: float  #: h [m] (a surveyed section: free surface above its lowest point)
     gravity: float = GRAVITY  #: g [m/s^2]
+    width: float | None = None  #: between the sidewalls; trapezoid: bed width [m]
+    sidewall: str | None = None  #: rough | smooth | frictionless (sections; default rough)
+    wall_friction: float | None = None  #: mu_w of smooth walls [-]
+    shape: str | None = None  #: rectangular | trapezoidal | surveyed (default rectangular)
+    bank_angle: float | None = None  #: trapezoid banks from the horizontal [deg]
+    section: tuple[tuple[float, float], ...] | None = None  #: surveyed [[z, y], ...] [m]
+
+    @property
+    def is_section(self) -> bool:
+        """True for a cross-section (walls or banks), False for the infinitely wide plane."""
+        return self.width is not None or self.section is not None
 
     @property
     def theta(self) -> float:
@@ -118,10 +140,16 @@ class BoundaryLayer:
 
 @dataclass(frozen=True)
 class Mesh:
-    """1-D column of the uniform channel (blockMesh)."""
+    """1-D column of the uniform channel (blockMesh); the ``*_across``/``*_depth`` keys mesh a
+    cross-section (defaults in :data:`SECTION_MESH_DEFAULTS`, from docs/benchmarks.md)."""
 
     cells: int = 640  #: cells across the depth (default from docs/benchmarks.md)
     grading: float = 0.2  #: top-cell height / bed-cell height (< 1 refines the free surface)
+    cells_across: int | None = None  #: section: cells from the centreline to the wall
+    cells_depth: int | None = None  #: section: cells from the bed to the surface
+    grading_across: float | None = None  #: section: wall cell / centreline cell width
+    grading_depth: float | None = None  #: section: surface cell / bed cell height
+    bed_cell_ratio: float | None = None  #: surveyed: bed and bank cell / interior cell size
 
 
 @dataclass(frozen=True)
@@ -262,6 +290,29 @@ def _yield_stress_check(v: float) -> tuple[str, str] | None:
     )
 
 
+def _points_check(v: list[Any]) -> tuple[str, str] | None:
+    """A surveyed section: a list of at least 3 [z, y] pairs of finite numbers (m)."""
+    ok = (
+        len(v) >= 3
+        and len(v) <= 10000
+        and all(
+            isinstance(p, list | tuple)
+            and len(p) == 2
+            and all(
+                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+                for x in p
+            )
+            for p in v
+        )
+    )
+    if ok:
+        return None
+    return (
+        "a list of 3 to 10000 [z, y] pairs of finite numbers, m",
+        "the surveyed bed and banks across the channel, z across and y up",
+    )
+
+
 # Bounds: each a physical or numerical range, wide enough for lab, field and scaled (SedFoam)
 # units, narrow enough that every product the case and the theory form stays a normal double
 # (docs/scenes.md gives the reasoning per key).
@@ -367,6 +418,34 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
                 "m/s^2",
             ),
         ),
+        "width": (
+            _NUM,
+            _closed(
+                1e-5,
+                1e4,
+                "the distance between the sidewalls (trapezoid: the bed width): from a "
+                "micro-channel to the widest debris-flow fans",
+                "m",
+            ),
+        ),
+        "sidewall": (str, _choice(SIDEWALLS)),
+        "wall_friction": (
+            _NUM,
+            _closed(0.0, 10.0, "Coulomb friction coefficient of a smooth wall, mu_w"),
+        ),
+        "shape": (str, _choice(SHAPES)),
+        "bank_angle": (
+            _NUM,
+            _between(
+                0,
+                90,
+                "bank angle from the horizontal: 0 is a flat bank that never reaches the "
+                "surface, above 90 the banks overhang",
+                hi_open=False,
+                unit="deg",
+            ),
+        ),
+        "section": (list, _points_check),
     },
     "boundary_layer": {
         "restitution": (
@@ -397,6 +476,23 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
             _between(
                 0.001, 1000, "blockMesh expansion ratio top/bed", lo_open=False, hi_open=False
             ),
+        ),
+        "cells_across": (
+            int,
+            _closed(2, 2000, "cells from the centreline to the wall of a section"),
+        ),
+        "cells_depth": (int, _closed(2, 2000, "cells from the bed to the surface of a section")),
+        "grading_across": (
+            _NUM,
+            _closed(0.01, 100, "blockMesh expansion ratio wall cell / centreline cell"),
+        ),
+        "grading_depth": (
+            _NUM,
+            _closed(0.01, 100, "blockMesh expansion ratio surface cell / bed cell"),
+        ),
+        "bed_cell_ratio": (
+            _NUM,
+            _closed(0.05, 1.0, "size of the bed and bank cells / interior cells (gmsh)"),
         ),
     },
     "solver": {
@@ -464,7 +560,13 @@ _REQUIRED = {
 
 
 def _type_name(t: type) -> str:
-    return {float: "a number", int: "an integer", str: "a string", bool: "true or false"}[t]
+    return {
+        float: "a number",
+        int: "an integer",
+        str: "a string",
+        bool: "true or false",
+        list: "a list",
+    }[t]
 
 
 def _fmt(v: Any) -> str:
@@ -535,6 +637,8 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
             if check is not None and (res := check(value)) is not None:
                 bad(full, value, *res)
                 continue
+            if typ is list:  # a surveyed section: tuples of floats (hashable, frozen)
+                value = tuple((float(z), float(y)) for z, y in value)
             got[key] = value
         for key in sorted(_REQUIRED.get(table, set()) - raw.keys()):
             problems.append(
@@ -549,6 +653,14 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
                     defaults.append((f"{table}.{fname}", default))
         values[table] = got
 
+    if not problems:
+        from fricoll.core.section_scene import check_section, section_defaults
+
+        check_section(values, source, problems)
+        if not problems:
+            for table, key, value in section_defaults(values):
+                values[table][key] = value
+                defaults.append((f"{table}.{key}", value))
     if not problems:
         _check_physics(values, source, problems, warnings)
     if problems:
@@ -1091,6 +1203,8 @@ def scene_to_toml(scene: Scene) -> str:
 
 
 def _toml_value(v: Any) -> str:
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, bool):

@@ -174,6 +174,8 @@ def case_values(scene: Scene, ref: Reference | None = None) -> dict[str, str]:
         else 0.0,
         "shearRateFloor": shear_rate_floor(scene, ref),
         "viscosityCap": viscosity_cap(scene, ref),
+        "wallFriction": 0.0,
+        "slipVelocityFloor": 0.0,
     }
     out = {k: _num(k, v) for k, v in numbers.items()}
     out["downslopeGravity"] = f"({_num('downslopeGravity', c.gravity * math.sin(c.theta))} 0 0)"
@@ -184,6 +186,7 @@ def case_values(scene: Scene, ref: Reference | None = None) -> dict[str, str]:
     out["linearization"] = s.linearization
     out["unidirectional"] = "yes" if s.unidirectional else "no"
     out["initialVelocity"] = initial_field(scene, ref)
+    out["slidingPatches"] = "()"
     return out
 
 
@@ -200,6 +203,8 @@ _GROUPS = (
         "particleDiameter", "gravity", "slope", "frictionCoefficient",
         "collisionalCoefficient", "muS", "mu2", "I0", "closureViscosity", "yieldStress",
         "shearRateFloor", "viscosityCap")),
+    ("Smooth walls: Coulomb sliding patches, wall friction [-], slip-velocity floor [m/s]", (
+        "slidingPatches", "wallFriction", "slipVelocityFloor")),
     ("Body force g sin(theta) down the slope [m/s^2]", ("downslopeGravity",)),
     ("Initial velocity [m/s] ([solver] initial)", ("initialVelocity",)),
 )  # fmt: skip
