@@ -191,7 +191,8 @@ if (slidingIds.size())
 
 // The granular viscosity as a cell field "nuGranular" [m^2/s] (the mean of the
 // secant face values of each cell), registered with AUTO_WRITE so that it is
-// written with U and p at every write time, the last one included.
+// written with U and p at every write time, the last one included; likewise
+// the cell shear rate "shearRate".
 if (!mesh.foundObject<volScalarField>("nuGranular"))
 {
     volScalarField* nuCell = new volScalarField
@@ -211,3 +212,23 @@ if (!mesh.foundObject<volScalarField>("nuGranular"))
 }
 volScalarField& nuCell = mesh.lookupObjectRef<volScalarField>("nuGranular");
 nuCell = fvc::average(nuS);
+// and the shear rate sqrt(2) |symm(grad U)| of the cell gradient, "shearRate" [1/s]
+if (!mesh.foundObject<volScalarField>("shearRate"))
+{
+    volScalarField* gdCell = new volScalarField
+    (
+        IOobject
+        (
+            "shearRate",
+            mesh.time().timeName(),
+            mesh,
+            IOobject::NO_READ,
+            IOobject::AUTO_WRITE
+        ),
+        mesh,
+        dimensionedScalar(dimless/dimTime, Zero)
+    );
+    gdCell->store();
+}
+volScalarField& gdCell = mesh.lookupObjectRef<volScalarField>("shearRate");
+gdCell = Foam::sqrt(2.0)*mag(symm(gradU));

@@ -66,17 +66,32 @@ class Result:
     scene: Scene
 
     @property
+    def is_section(self) -> bool:
+        """True for a cross-section run (``section.csv``), False for a 1-D column."""
+        return self.summary.get("kind") == "section"
+
+    @property
     def profile(self) -> Any:
-        """``profile.csv`` as a pandas DataFrame (one row per cell, bed first)."""
+        """``profile.csv`` as a pandas DataFrame (one row per cell, bed first); for a
+        cross-section, ``section.csv`` (one row per cell of the case, in OpenFOAM's order)."""
         import pandas as pd
 
-        return pd.read_csv(self.out / "profile.csv")
+        return pd.read_csv(self.out / ("section.csv" if self.is_section else "profile.csv"))
+
+    @property
+    def section(self) -> Any:
+        """``section.csv`` of a cross-section run as a pandas DataFrame (one row per cell)."""
+        if not self.is_section:
+            raise ValueError(f"{self.out}: a 1-D column run has profile.csv, not section.csv")
+        return self.profile
 
     def mesh(self) -> Any:
         """The final fields as a pyvista UnstructuredGrid (``pyvista.OpenFOAMReader`` on the
         case), with the cell arrays ``U``, ``p``, ``nuGranular`` (m^2/s) of OpenFOAM (float32,
         as the reader gives them) and, from ``profile.csv`` at full precision, ``u_foam``,
-        ``u_theory`` (the theory's cell means) and ``rel_error``."""
+        ``u_theory`` (the theory's cell means) and ``rel_error``; for a cross-section, from
+        ``section.csv``, ``u_foam``, ``u_reference`` (the in-process 2-D solution) and
+        ``shear_rate``."""
         import os
 
         import numpy as np
@@ -90,6 +105,14 @@ class Result:
         reader.set_active_time_value(reader.time_values[-1])
         grid: Any = reader.read()["internalMesh"]
         prof = self.profile
+        if self.is_section:  # section.csv is in OpenFOAM's cell order, as the reader's cells
+            for name, col in (
+                ("u_foam", "u_foam_m_s"),
+                ("u_reference", "u_reference_m_s"),
+                ("shear_rate", "shear_rate_1_s"),
+            ):
+                grid.cell_data[name] = prof[col].to_numpy()
+            return grid
         yc = np.asarray(grid.cell_centers().points)[:, 1]
         order = np.argsort(yc, kind="stable")  # cells by height, as in profile.csv
         for name, col in (
@@ -142,19 +165,29 @@ def run(
     owner: str | None = None,
     env: Any = None,
     notify: Callable[[str], None] | None = None,
+    parallel: int = 1,
 ) -> Result:
     """Run ``scene`` (default: the embedded scene) with OpenFOAM; results in ``out``
     (default ``fricoll-out/<scene name>``). Raises SolverError with the kept case on failure.
 
-    ``owner``: as root, the user (name or uid) the results are handed to (default: the
-    ``sudo`` caller, else root). ``timeout_s``: wall-clock limit of the solver [s].
+    A scene with ``[channel] width`` (or a surveyed ``section``) runs as a cross-section
+    (:mod:`fricoll.foam.section`: ``section.csv``, ``section.png``), any other as the 1-D
+    column (``profile.csv``, ``profile.png``). ``owner``: as root, the user (name or uid) the
+    results are handed to (default: the ``sudo`` caller, else root). ``timeout_s``: wall-clock
+    limit of the solver [s]. ``parallel``: MPI processes of a cross-section's solver.
     """
-    from fricoll.foam.column import profile_csv, run_column
     from fricoll.foam.environment import find_openfoam
 
     t_start = time.perf_counter()
     sc = _scene.default_scene() if scene is None else load_scene(scene)
     _scene.check_runnable(sc)  # e.g. a fluid so viscous that eq (31) says nothing: no run
+    if not (isinstance(parallel, int) and 1 <= parallel <= 1024):
+        raise ValueError(f"parallel = {parallel!r}: allowed an integer in [1, 1024] (processes)")
+    if parallel > 1 and not sc.channel.is_section:
+        raise ValueError(
+            f"parallel = {parallel}: allowed 1 for a 1-D column (its {sc.mesh.cells} cells solve "
+            "in a fraction of a second; --parallel is for cross-sections: [channel] width)"
+        )
     out_path = Path(out) if out is not None else Path("fricoll-out") / sc.name
     env = env or find_openfoam()
     env.clean_stale_work()
@@ -172,34 +205,17 @@ def run(
             return copy
 
         try:
-            column = run_column(
-                sc,
-                case,
-                env,
-                progress=progress,
-                timeout_s=timeout_s,
-                vtk=vtk,
-                notify=notify,
-                collect=collect,
-                on_solve=_start_preload if (plot or vtk) else None,
-            )
-            t = time.perf_counter()
-            summary = dict(column.summary)
-            final_case = out_path / "case"
-            summary["case"] = str(final_case)
-            if "vtk_file" in summary:
-                summary["vtk_file"] = str(final_case / Path(summary["vtk_file"]).relative_to(copy))
-            results.write("profile.csv", profile_csv(column.profile))
-            if plot:
-                from fricoll.post.plots import plot_profile
-
-                summary["profile_png"] = str(out_path / "profile.png")
-                results.write("profile.png", _png(plot_profile, column.profile, sc))
-            if vtk:
-                from fricoll.post.column_figure import plot_column
-
-                summary["column_png"] = str(out_path / "column.png")
-                results.write("column.png", _png(plot_column, column.profile, sc))
+            if sc.channel.is_section:
+                summary = _run_section(
+                    sc, case, env, results, out_path, copy, collect, progress, plot, vtk,
+                    timeout_s, notify, parallel,
+                )  # fmt: skip
+            else:
+                summary = _run_column(
+                    sc, case, env, results, out_path, copy, collect, progress, plot, vtk,
+                    timeout_s, notify,
+                )  # fmt: skip
+            t = summary.pop("_outputs_t")
             summary["timings_s"]["outputs_s"] = time.perf_counter() - t
             summary["wall_time_s"] = time.perf_counter() - t_start
             results.write("summary.json", json.dumps(json_safe(summary), indent=2) + "\n")
@@ -215,6 +231,105 @@ def run(
             if not in_place:
                 env.discard(case)
     return Result(summary, out_path, out_path / "case", sc)
+
+
+def _run_column(
+    sc: Scene,
+    case: Path,
+    env: Any,
+    results: ResultsDir,
+    out_path: Path,
+    copy: Path,
+    collect: Callable[[Path], Path],
+    progress: bool,
+    plot: bool,
+    vtk: bool,
+    timeout_s: float | None,
+    notify: Callable[[str], None] | None,
+) -> dict[str, Any]:
+    """The 1-D column: run, then profile.csv and the pictures into the attempt folder."""
+    from fricoll.foam.column import profile_csv, run_column
+
+    column = run_column(
+        sc,
+        case,
+        env,
+        progress=progress,
+        timeout_s=timeout_s,
+        vtk=vtk,
+        notify=notify,
+        collect=collect,
+        on_solve=_start_preload if (plot or vtk) else None,
+    )
+    t = time.perf_counter()
+    summary = dict(column.summary)
+    summary["_outputs_t"] = t
+    final_case = out_path / "case"
+    summary["case"] = str(final_case)
+    if "vtk_file" in summary:
+        summary["vtk_file"] = str(final_case / Path(summary["vtk_file"]).relative_to(copy))
+    results.write("profile.csv", profile_csv(column.profile))
+    if plot:
+        from fricoll.post.plots import plot_profile
+
+        summary["profile_png"] = str(out_path / "profile.png")
+        results.write("profile.png", _png(plot_profile, column.profile, sc))
+    if vtk:
+        from fricoll.post.column_figure import plot_column
+
+        summary["column_png"] = str(out_path / "column.png")
+        results.write("column.png", _png(plot_column, column.profile, sc))
+    return summary
+
+
+def _run_section(
+    sc: Scene,
+    case: Path,
+    env: Any,
+    results: ResultsDir,
+    out_path: Path,
+    copy: Path,
+    collect: Callable[[Path], Path],
+    progress: bool,
+    plot: bool,
+    vtk: bool,
+    timeout_s: float | None,
+    notify: Callable[[str], None] | None,
+    parallel: int,
+) -> dict[str, Any]:
+    """A cross-section: run, then section.csv and section.png into the attempt folder."""
+    from fricoll.foam.section import run_section, section_csv
+
+    sec = run_section(
+        sc,
+        case,
+        env,
+        progress=progress,
+        timeout_s=timeout_s,
+        vtk=vtk,
+        notify=notify,
+        collect=collect,
+        parallel=parallel,
+    )
+    t = time.perf_counter()
+    summary = dict(sec.summary)
+    summary["_outputs_t"] = t
+    final_case = out_path / "case"
+    summary["case"] = str(final_case)
+    if "vtk_file" in summary:
+        summary["vtk_file"] = str(final_case / Path(summary["vtk_file"]).relative_to(copy))
+    results.write("section.csv", section_csv(sec.table))
+    if plot:
+        import tempfile
+
+        from fricoll.post.section_figure import plot_section
+
+        with tempfile.TemporaryDirectory(prefix="fricoll-png-") as tmp:
+            png = Path(tmp) / "section.png"
+            plot_section(sec.case, sec.table, summary, sc, png)
+            results.write("section.png", png.read_bytes())
+        summary["section_png"] = str(out_path / "section.png")
+    return summary
 
 
 def _start_preload() -> None:
@@ -267,6 +382,7 @@ def run_scene(
     timeout_s: float | None = None,
     vtk: bool = False,
     owner: str | None = None,
+    parallel: int = 1,
 ) -> dict[str, Any]:
     """:func:`run`, returning the summary dict (what ``fricoll run`` writes to summary.json)."""
     return run(
@@ -278,4 +394,5 @@ def run_scene(
         timeout_s=timeout_s,
         vtk=vtk,
         owner=owner,
+        parallel=parallel,
     ).summary

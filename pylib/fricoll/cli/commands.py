@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -33,10 +34,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         timeout_s=args.timeout,
         owner=args.owner,
         notify=lambda msg: print(f"fricoll: {msg}", file=sys.stderr),
+        parallel=args.parallel,
     )
     summary = result.summary
     if args.json:
         print(dumps(summary))
+    elif summary.get("kind") == "section":
+        _print_section(scene.name, summary, out, args.no_plot)
     else:
         print(
             f"{scene.name}: converged in {summary['iterations']} iterations, "
@@ -56,6 +60,27 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_section(name: str, summary: dict[str, object], out: Path, no_plot: bool) -> None:
+    s: dict[str, Any] = dict(summary)
+    print(
+        f"{name}: {s['shape']} section, {s['sidewall']} walls, converged in "
+        f"{s['iterations']} iterations on {s['cells']} cells, {s['wall_time_s']:.2f} s "
+        f"(compiled: {s['compiled']}, processes: {s['parallel']})"
+    )
+    print(
+        f"  discharge  OpenFOAM {s['discharge_foam_m3_s']:.6g} m^3/s, in-process reference "
+        f"{s['discharge_reference_m3_s']:.6g} m^3/s, error {100 * s['discharge_rel_error']:+.4f} %"
+    )
+    print(
+        f"  per unit width {s['discharge_per_width_m2_s']:.6g} m^2/s = "
+        f"{s['discharge_per_width_over_1d']:.4f} x eq (31); walls carry "
+        f"{100 * s['wall_load_share']:.2f} % of the weight, force balance "
+        f"{s['force_balance_rel_error']:.2e}"
+    )
+    pictures = "" if no_plot else ", section.png"
+    print(f"  results in {out}/ (case/, section.csv, summary.json{pictures})")
+
+
 def cmd_doctor(args: argparse.Namespace) -> int:
     from fricoll.cli.doctor import doctor
 
@@ -71,7 +96,7 @@ def add_commands(sub: argparse._SubParsersAction, argv: list[str] | None = None)
     r.add_argument("--grading", type=float, help="override [mesh] grading (top/bed cell height)")
     r.add_argument("--json", action="store_true", help="print the summary as JSON")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
-    r.add_argument("--no-plot", action="store_true", help="skip profile.png")
+    r.add_argument("--no-plot", action="store_true", help="skip profile.png / section.png")
     r.add_argument(
         "--vtk",
         action="store_true",
@@ -87,6 +112,13 @@ def add_commands(sub: argparse._SubParsersAction, argv: list[str] | None = None)
         "--owner",
         metavar="USER",
         help="as root: hand the results to USER (default: the sudo caller, else root)",
+    )
+    r.add_argument(
+        "--parallel",
+        type=int,
+        default=1,
+        metavar="N",
+        help="cross-sections: decomposePar, mpirun -np N simpleFoam, reconstructPar",
     )
     r.set_defaults(func=cmd_run)
 

@@ -121,3 +121,11 @@ def viscosity_cap(scene: Scene, ref: Reference | None = None) -> float:
         )
         cap = max(cap, BINGHAM_CAP_MARGIN * top)
     return cap
+
+
+def slip_velocity_floor(scene: Scene, ref: Reference | None = None) -> float:
+    """u_r [m/s] rounding the sign of the slip velocity of a smooth (Coulomb) wall,
+    tau_w = mu_w sigma' u/sqrt(u^2 + u_r^2): regularization x 1e-2 sqrt(g h) (1e-6 sqrt(g h) by
+    default; the width-averaged Jop relation then holds to 3e-10, tests/test_section_reference)."""
+    c = scene.channel
+    return scene.solver.regularization * 1e-2 * math.sqrt(c.gravity * c.depth)

@@ -47,9 +47,9 @@ SHAPES = ("rectangular", "trapezoidal", "surveyed")
 #: [mesh] defaults of a cross-section (docs/benchmarks.md, "Sections: run time against error")
 SECTION_MESH_DEFAULTS: dict[str, Any] = {
     "cells_across": 40,
-    "cells_depth": 40,
+    "cells_depth": 60,
     "grading_across": 0.25,
-    "grading_depth": 1.0,
+    "grading_depth": 0.2,
     "bed_cell_ratio": 0.5,
 }
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}\Z")  # \Z: no trailing newline
@@ -660,6 +660,7 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
         if not problems:
             for table, key, value in section_defaults(values):
                 values[table][key] = value
+                defaults = [d for d in defaults if d[0] != f"{table}.{key}"]
                 defaults.append((f"{table}.{key}", value))
     if not problems:
         _check_physics(values, source, problems, warnings)

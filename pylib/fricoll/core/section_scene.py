@@ -134,6 +134,14 @@ def check_section(values: dict[str, dict[str, Any]], source: str, problems: list
             + ("no slip" if sidewall == "rough" else "shear free")
             + ": no Coulomb sliding",
         )
+    initial = values["solver"].get("initial", "rest")
+    if initial != "rest":
+        bad(
+            "[solver] initial",
+            initial,
+            "'rest' in a cross-section",
+            "the 1-D theory's profile is not a velocity field of the section",
+        )
     gmsh = uses_gmsh(shape, ch.get("bank_angle"))
     wrong = (
         [k for k in mesh if k in _BLOCK_MESH_KEYS and k not in _GMSH_MESH_KEYS]
@@ -165,6 +173,9 @@ def section_defaults(values: dict[str, dict[str, Any]]) -> list[tuple[str, str, 
     for key, default in (("shape", "rectangular"), ("sidewall", "rough")):
         if key not in ch:
             out.append(("channel", key, default))
+    if "linearization" not in values["solver"]:
+        # the tangent (newton) iteration oscillates in 2-D (docs/model.md §11): secant
+        out.append(("solver", "linearization", "picard"))
     shape = ch.get("shape", "rectangular")
     keys = _GMSH_MESH_KEYS if uses_gmsh(shape, ch.get("bank_angle")) else _BLOCK_MESH_KEYS
     for key in keys:

@@ -21,6 +21,7 @@ import hashlib
 import json
 import math
 import shutil
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -210,17 +211,22 @@ _GROUPS = (
 )  # fmt: skip
 
 
-def values_dictionary(scene: Scene, values: dict[str, str]) -> str:
-    """Text of ``system/sceneValues``."""
+def values_dictionary(
+    scene: Scene,
+    values: dict[str, str],
+    extra_groups: Sequence[tuple[str, tuple[str, ...]]] = (),
+) -> str:
+    """Text of ``system/sceneValues`` (``extra_groups``: more titled groups of entries)."""
     lines = [
         foam_header("sceneValues"),
         f"// Numbers of the fricoll scene {scene.name} (scene.toml), SI units. The other",
         "// dictionaries read them with #include and $name; edit them here.",
         "",
     ]
-    listed = [k for _, keys in _GROUPS for k in keys]
+    groups = (*_GROUPS, *extra_groups)
+    listed = [k for _, keys in groups for k in keys]
     assert sorted(listed) == sorted(values), "every value belongs to one group"
-    for title, keys in _GROUPS:
+    for title, keys in groups:
         lines.append(f"// {title}")
         for k in keys:
             lines.append(f"{k:<24}{values[k]};")
@@ -230,13 +236,20 @@ def values_dictionary(scene: Scene, values: dict[str, str]) -> str:
 
 
 def write_case(
-    scene: Scene, case: Path, code: CodedSource | None = None, ref: Reference | None = None
+    scene: Scene,
+    case: Path,
+    code: CodedSource | None = None,
+    ref: Reference | None = None,
+    values: dict[str, str] | None = None,
+    extra_groups: Sequence[tuple[str, tuple[str, ...]]] = (),
+    kind: str = "column",
 ) -> Path:
     """Write ``scene`` as an OpenFOAM case in ``case`` (created; must not hold another case);
-    ``code`` and ``ref`` (the C++ and the analytic reference) when the caller has them."""
+    ``code`` and ``ref`` (the C++ and the analytic reference) when the caller has them;
+    ``values``/``extra_groups``: the sceneValues entries of another case kind (a section)."""
     code = code or coded_source()
     ref = ref or reference(scene)
-    values = case_values(scene, ref)
+    values = values if values is not None else case_values(scene, ref)
     template = foamcase_dir() / "template"
     case.mkdir(parents=True, exist_ok=True)
     for src in sorted(template.rglob("*")):
@@ -247,12 +260,13 @@ def write_case(
             shutil.copyfile(src, dst)
             if src.stat().st_mode & 0o111:
                 dst.chmod(0o755)
-    (case / VALUES_FILE).write_text(values_dictionary(scene, values))
+    (case / VALUES_FILE).write_text(values_dictionary(scene, values, extra_groups))
     (case / CODE_FILE).write_text(code.dictionary())
     (case / "scene.toml").write_text(scene_to_toml(scene))
     meta = {
         "fricoll_version": __version__,
         "scene": scene.name,
+        "kind": kind,
         "closure": scene.model.closure,
         "code_name": CODE_NAME,
         "code_sha1": code.sha1,

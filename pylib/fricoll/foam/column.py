@@ -180,26 +180,7 @@ def run_column(
             bar.close()
     timings["simpleFoam_s"] = solve.wall_time_s
     iterations = int(float(solve.last_time)) if solve.last_time else 0
-    last_res = monitor.residuals[-1] if monitor.residuals else math.nan
-    if not monitor.converged:
-        raise SolverError(
-            f"not converged: iteration limit {scene.solver.max_iterations} reached, the "
-            f"discharge still changes by {_discharge_change(monitor.discharges):.3g} per "
-            f"iteration (tolerance {tol:g}), Ux residual {last_res:.3g}",
-            solve.command,
-            case,
-            solve.log,
-            solve.tail,
-        )
-    if not last_res <= residual_tolerance(scene):
-        raise SolverError(
-            f"not converged: the discharge is steady but the Ux residual {last_res:.3g} "
-            f"exceeds the tolerance {residual_tolerance(scene):g}",
-            solve.command,
-            case,
-            solve.log,
-            solve.tail,
-        )
+    check_converged(scene, monitor, solve, tol, case)
     if vtk:
         from fricoll.foam.vtk import write_vtk
 
@@ -234,6 +215,33 @@ def run_column(
         summary.update(check_vtk(local / vtk_rel, profile["u_foam_m_s"]))
     summary["timings_s"] = timings
     return ColumnRun(local, summary, profile)
+
+
+def check_converged(
+    scene: Scene, monitor: SimpleMonitor, solve: Any, tol: float, case: Path
+) -> None:
+    """Raise SolverError (with the log's tail) unless the run converged: the coded source
+    ended it on a steady discharge and the last Ux residual is within the tolerance."""
+    last_res = monitor.residuals[-1] if monitor.residuals else math.nan
+    if not monitor.converged:
+        raise SolverError(
+            f"not converged: iteration limit {scene.solver.max_iterations} reached, the "
+            f"discharge still changes by {_discharge_change(monitor.discharges):.3g} per "
+            f"iteration (tolerance {tol:g}), Ux residual {last_res:.3g}",
+            solve.command,
+            case,
+            solve.log,
+            solve.tail,
+        )
+    if not last_res <= residual_tolerance(scene):
+        raise SolverError(
+            f"not converged: the discharge is steady but the Ux residual {last_res:.3g} "
+            f"exceeds the tolerance {residual_tolerance(scene):g}",
+            solve.command,
+            case,
+            solve.log,
+            solve.tail,
+        )
 
 
 def _discharge_change(qs: list[float]) -> float:

@@ -208,10 +208,11 @@ def mesh_polygon(
     cell_size: float,
     bed_cell_size: float | None = None,
     quads: bool = True,
+    refined: Sequence[str] = ("bed",),
 ) -> PlanarMesh:
     """Mesh the counter-clockwise ``polygon`` with gmsh; edge ``i -> i+1`` (cyclically)
     belongs to patch ``patches[i]``. Sizes in m; the size grows from ``bed_cell_size`` on the
-    ``bed`` edges to ``cell_size`` within a distance of 2 ``cell_size``."""
+    edges of the ``refined`` patches to ``cell_size`` within a distance of 2 ``cell_size``."""
     import gmsh
 
     if len(patches) != len(polygon):
@@ -236,7 +237,7 @@ def mesh_polygon(
             fm = gmsh.model.mesh.field
             dist = fm.add("Distance")
             fm.setNumbers(
-                dist, "CurvesList", [lines[i] for i, p in enumerate(patches) if p == "bed"]
+                dist, "CurvesList", [lines[i] for i, p in enumerate(patches) if p in refined]
             )
             fm.setNumber(dist, "Sampling", 200)
             thr = fm.add("Threshold")
