@@ -32,10 +32,10 @@
 // stress mu_w sigma' u/sqrt(u^2 + uR^2), u = U & e of the wall cell, acts
 // against the slip; implicit in U through its secant coefficient.
 //
-// Forces: once per iteration the shear force of every wall patch on the flow
-// (viscous flux plus sliding friction) and the weight's downslope component
-// are printed, "fricoll: forces [N] weight W <patch> F ...": at convergence
-// they balance to the solver's residual.
+// Forces: the wall-face coefficients of the assembled matrix are kept, so that
+// granularStressCorrect.C can print the shear force of every wall patch on the
+// solved velocity with the very coefficients it was solved with: the forces
+// then balance the weight to the linear solver's residual.
 (void)fieldi;
 const fricoll::StressLaw law(coeffs_);
 const fvMesh& mesh = mesh_;
@@ -123,7 +123,7 @@ else
     eqn += fvc::div(mesh.Sf() & (nuS*dev2(T(gradUf))));
 }
 
-// Coulomb sliding on the smooth-wall patches, and the force report
+// Coulomb sliding on the smooth-wall patches, and the wall coefficients
 const wordList sliding(coeffs_.get<wordList>("slidingPatches"));
 const scalar muW = coeffs_.get<scalar>("wallFriction");
 const scalar uR = coeffs_.get<scalar>("slipVelocityFloor");
@@ -152,38 +152,53 @@ if (muW < 0 || (slidingIds.size() && !(uR > 0)))
         << "entries 'wallFriction' = " << muW << " (>= 0) and 'slipVelocityFloor' = "
         << uR << " (> 0 with sliding patches)" << exit(FatalIOError);
 }
-OStringStream forces;
-forces << "fricoll: forces [N] weight "
-    << law.rho*law.g*law.sinTheta*gSum(mesh.V().field());
+// the wall-face coefficients of this matrix, for the force report of
+// granularStressCorrect.C: implicit (nuA + nu fluid), explicit flux density
+// ((nuS - nuA) snGrad(U_old) & e) and sliding (secant Coulomb coefficient)
+if (!mesh.foundObject<surfaceScalarField>("fricollWallImplicit"))
+{
+    for (const word name : {"fricollWallImplicit", "fricollWallExplicit", "fricollWallSlide"})
+    {
+        surfaceScalarField* f = new surfaceScalarField
+        (
+            IOobject(name, mesh.time().timeName(), mesh),
+            mesh,
+            dimensionedScalar(dimless, Zero)
+        );
+        f->store();
+    }
+}
+surfaceScalarField& wImp = mesh.lookupObjectRef<surfaceScalarField>("fricollWallImplicit");
+surfaceScalarField& wExp = mesh.lookupObjectRef<surfaceScalarField>("fricollWallExplicit");
+surfaceScalarField& wSlide = mesh.lookupObjectRef<surfaceScalarField>("fricollWallSlide");
 forAll(patches, patchi)
 {
-    if (!isA<wallFvPatch>(patches[patchi]))
+    fvsPatchScalarField& pI = wImp.boundaryFieldRef()[patchi];
+    fvsPatchScalarField& pE = wExp.boundaryFieldRef()[patchi];
+    fvsPatchScalarField& pL = wSlide.boundaryFieldRef()[patchi];
+    pI = nuT.boundaryField()[patchi] + nuFluid;
+    pE = Zero;
+    if (law.newton)
     {
-        continue;
+        pE = (nuS.boundaryField()[patchi] - nuT.boundaryField()[patchi])
+            *(snGradU.boundaryField()[patchi] & e);
     }
-    const labelUList& cells = patches[patchi].faceCells();
-    const scalarField& magSf = patches[patchi].magSf();
-    const vectorField& pC = Cf.boundaryField()[patchi];
-    // viscous flux out of the flow through the wall (zero on a slip wall)
-    scalar force = -law.rho*sum
-    (
-        (nuS.boundaryField()[patchi] + nuFluid)*(snGradU.boundaryField()[patchi] & e)*magSf
-    );
+    pL = Zero;
     if (slidingIds.found(patchi))
     {
+        const labelUList& cells = patches[patchi].faceCells();
+        const vectorField& pC = Cf.boundaryField()[patchi];
         forAll(cells, i)
         {
             const label c = cells[i];
             const scalar u = U[c] & e;
             const scalar tauK = muW*law.sigmaEff(pC[i].y())/law.rho;  // [m^2/s^2]
             const scalar root = Foam::sqrt(u*u + uR*uR);
-            slideCoeff[c] += tauK*magSf[i]/(root*mesh.V()[c]);
-            force += law.rho*tauK*magSf[i]*u/root;
+            pL[i] = tauK/root;  // [m/s]: wall stress/rho = pL u
+            slideCoeff[c] += tauK*patches[patchi].magSf()[i]/(root*mesh.V()[c]);
         }
     }
-    forces << " " << patches[patchi].name() << " " << returnReduce(force, sumOp<scalar>());
 }
-Info<< forces.str().c_str() << nl;
 if (slidingIds.size())
 {
     eqn -= fvm::Sp(slideCoeff, U);

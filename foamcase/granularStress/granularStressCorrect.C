@@ -8,7 +8,13 @@
 //    the cross-stream component would otherwise couple to the pressure
 //    equation and, with the tangent viscosity of the newton linearization much
 //    smaller than the secant one, grow from iteration to iteration.
-// 2. Convergence: once per iteration the discharge q = int(U & e) dV / A (A =
+// 2. Forces: once per iteration, on the momentum solution, the shear force of
+//    every wall patch with the coefficients of the matrix just solved (stored
+//    by granularStressAddSup.C): -rho sum((nuA + nuF) snGrad(U) & e + explicit)
+//    |Sf| for the viscous flux, rho sum(slide (U & e)) |Sf| for Coulomb
+//    sliding, printed with the weight's downslope component rho g sin(theta) V:
+//    "fricoll: forces [N] weight W <patch> F ...".
+// 3. Convergence: once per iteration the discharge q = int(U & e) dV / A (A =
 //    the column's bed area) is compared with the previous iteration's; after
 //    "dischargeChecks" consecutive iterations with a relative change below
 //    "dischargeTolerance" the run writes its fields and ends.
@@ -33,6 +39,40 @@ if (runTime.timeIndex() != lastIndex)
     const scalar change = mag(q - qPrev)/max(mag(q), VSMALL);
     nSteady = (lastIndex >= 0 && change < tol) ? nSteady + 1 : 0;
     Info<< "fricoll: discharge " << q << " relative change " << change << nl;
+    if (mesh_.foundObject<surfaceScalarField>("fricollWallImplicit"))
+    {
+        const fricoll::StressLaw law(coeffs_);
+        const surfaceScalarField& wImp =
+            mesh_.lookupObject<surfaceScalarField>("fricollWallImplicit");
+        const surfaceScalarField& wExp =
+            mesh_.lookupObject<surfaceScalarField>("fricollWallExplicit");
+        const surfaceScalarField& wSlide =
+            mesh_.lookupObject<surfaceScalarField>("fricollWallSlide");
+        OStringStream forces;
+        forces.precision(17);
+        forces << "fricoll: forces [N] weight "
+            << law.rho*law.g*law.sinTheta*gSum(mesh_.V().field());
+        forAll(mesh_.boundary(), patchi)
+        {
+            const fvPatch& pp = mesh_.boundary()[patchi];
+            if (!isA<wallFvPatch>(pp))
+            {
+                continue;
+            }
+            const scalarField uWall(fld.boundaryField()[patchi].snGrad() & e);
+            const scalarField uCell(fld.boundaryField()[patchi].patchInternalField() & e);
+            const scalar force = law.rho*gSum
+            (
+                (
+                  - wImp.boundaryField()[patchi]*uWall
+                  - wExp.boundaryField()[patchi]
+                  + wSlide.boundaryField()[patchi]*uCell
+                )*pp.magSf()
+            );
+            forces << " " << pp.name() << " " << force;
+        }
+        Info<< forces.str().c_str() << nl;
+    }
     qPrev = q;
     lastIndex = runTime.timeIndex();
     if (nSteady >= nChecks)

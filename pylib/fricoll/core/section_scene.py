@@ -29,6 +29,10 @@ _GMSH_MESH_KEYS = ("cells_depth", "bed_cell_ratio")
 #: below this bank angle a trapezoid is meshed by gmsh, not by the single blockMesh block,
 #: whose faces next to the bank are non-orthogonal by 90 - angle degrees (docs/model.md §11)
 BLOCK_MESH_MIN_BANK_ANGLE = 45.0
+#: [solver] discharge_tolerance of a cross-section (docs/benchmarks.md, sections)
+SECTION_DISCHARGE_TOLERANCE = 1e-8
+#: [solver] tolerance (largest final Ux residual) of a cross-section
+SECTION_RESIDUAL_TOLERANCE = 1e-7
 
 
 def _fmt(v: Any) -> str:
@@ -173,6 +177,13 @@ def section_defaults(values: dict[str, dict[str, Any]]) -> list[tuple[str, str, 
     for key, default in (("shape", "rectangular"), ("sidewall", "rough")):
         if key not in ch:
             out.append(("channel", key, default))
+    if "discharge_tolerance" not in values["solver"]:
+        # the secant iteration converges linearly (about 0.95 per iteration on the flumes):
+        # a discharge steady to 1e-8 per iteration is within about 2e-7 of the limit
+        out.append(("solver", "discharge_tolerance", SECTION_DISCHARGE_TOLERANCE))
+    if "tolerance" not in values["solver"]:
+        # the last Ux residual follows the last change: about 0.5 x the discharge change
+        out.append(("solver", "tolerance", SECTION_RESIDUAL_TOLERANCE))
     if "linearization" not in values["solver"]:
         # the tangent (newton) iteration oscillates in 2-D (docs/model.md §11): secant
         out.append(("solver", "linearization", "picard"))

@@ -146,7 +146,7 @@ def section_values(scene: Scene, plan: SectionPlan, ref: Reference) -> dict[str,
             "slipVelocityFloor", slip_velocity_floor(scene, ref) if smooth else 0.0
         ),
         "velocitySolver": "PBiCGStab",
-        "velocityRelTol": "1e-4",
+        "velocityRelTol": "1e-6",
     }
     if isinstance(plan.mesh, BlockSection):
         out.update({k: v for k, v in mesh_values(plan.mesh).items() if k != "depth"})
@@ -183,6 +183,12 @@ def write_section_case(
         shutil.copyfile(src, dst)
         if src.stat().st_mode & 0o111:
             dst.chmod(0o755)
+    if scene.solver.relaxation == 1.0:  # no relax(1): see the comment in fvSolution
+        fv = case / "system" / "fvSolution"
+        text = fv.read_text()
+        line = "    equations   { U $relaxation; }\n"
+        assert line in text, "the section fvSolution template has the equations line"
+        fv.write_text(text.replace(line, "    // equations: none ([solver] relaxation = 1)\n"))
     (case / "system" / "blockMeshDict").unlink()
     if isinstance(plan.mesh, BlockSection):
         write_block_mesh_dict(case, plan.mesh)
@@ -195,12 +201,17 @@ def write_section_case(
 
 
 def decompose_dict(n: int) -> str:
-    """``system/decomposeParDict`` for ``n`` subdomains (scotch: any section shape)."""
+    """``system/decomposeParDict`` for ``n`` subdomains: strips across the channel (method
+    simple, z split in ``n``). Debian's v1912 loads a dummy scotch library, so the
+    geometric methods are the ones that work here."""
     from fricoll.foam.case import foam_header
 
     return (
-        foam_header("decomposeParDict")
-        + f"\nnumberOfSubdomains {int(n)};\n\nmethod          scotch;\n\n"
+        foam_header("decomposeParDict", location="system")
+        + f"\nnumberOfSubdomains {int(n)};\n\nmethod          simple;\n\n"
+        "simpleCoeffs\n{\n"
+        f"    n           (1 1 {int(n)});   // x down the slope, y up, z across\n"
+        "    delta       0.001;\n}\n\n"
         "// ************************************************************************* //\n"
     )
 
