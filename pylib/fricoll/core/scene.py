@@ -202,8 +202,15 @@ class Scene:
         return out
 
     def replace(self, **tables: dict[str, Any]) -> Scene:
-        """A new validated scene with some keys changed, e.g. ``replace(mesh={"cells": 40})``."""
+        """A new validated scene with some keys changed, e.g. ``replace(mesh={"cells": 40})``.
+
+        Keys that were defaulted are resolved again for the new scene (a section's mesh keys
+        follow its shape, k follows the friction angle), so only given keys carry over."""
         data = self.to_dict()
+        for dotted, _ in self.defaults_used:
+            table, _, key = dotted.partition(".")
+            if isinstance(data.get(table), dict):
+                data[table].pop(key, None)
         for table, values in tables.items():
             if table == "name":
                 data["name"] = values

@@ -53,7 +53,7 @@ def check_section(values: dict[str, dict[str, Any]], source: str, problems: list
     def bad(key: str, value: Any, allowed: str, reason: str) -> None:
         problems.append(f"{source}: {key} = {_fmt(value)}: allowed {allowed} ({reason})")
 
-    is_section = "width" in ch or "section" in ch
+    is_section = "width" in ch or "section" in ch or ch.get("shape") == "surveyed"
     if not is_section:
         for key in _SECTION_CHANNEL_KEYS:
             if key in ch:
