@@ -145,7 +145,7 @@ def test_surveyed_section_keys_round_trip_through_scene_toml(tmp_path: Path) -> 
         {"channel.shape": "surveyed", "channel.section": GULLY, "channel.depth": 0.3}
     )
     assert s.channel.section == tuple((float(z), float(y)) for z, y in GULLY)
-    assert uses_gmsh("surveyed", None) and s.mesh.cells_depth == 40 or s.mesh.cells_depth
+    assert uses_gmsh("surveyed", None) and s.mesh.cells_depth == 40
     again = tmp_path / "again.toml"
     again.write_text(scene_to_toml(s))
     t = load_scene(again)

@@ -20,7 +20,7 @@ import tomllib
 import warnings as warnings_module
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -645,7 +645,7 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
                 bad(full, value, *res)
                 continue
             if typ is list:  # a surveyed section: tuples of floats (hashable, frozen)
-                value = tuple((float(z), float(y)) for z, y in value)
+                value = tuple((float(z), float(y)) for z, y in cast(list[Any], value))
             got[key] = value
         for key in sorted(_REQUIRED.get(table, set()) - raw.keys()):
             problems.append(

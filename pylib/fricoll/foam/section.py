@@ -31,7 +31,12 @@ from fricoll.core.scene import Scene
 from fricoll.core.section_geometry import WettedSection
 from fricoll.core.section_scene import gmsh_cell_sizes, uses_gmsh, wetted_section
 from fricoll.foam.case import CodedSource, _num, case_values, coded_source, write_case
-from fricoll.foam.column import ConvergenceBar, SimpleMonitor, check_converged
+from fricoll.foam.column import (
+    INTERIOR_FRACTION,
+    ConvergenceBar,
+    SimpleMonitor,
+    check_converged,
+)
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.fields import latest_time, read_field, read_points, read_vector_field
 from fricoll.foam.library_cache import ensure_library
@@ -111,7 +116,7 @@ def plan_section(scene: Scene) -> SectionPlan:
             shape="trapezoidal" if c.shape == "trapezoidal" else "rectangular",
             width=float(c.width or 0.0),
             depth=c.depth,
-            bank_angle_deg=float(c.bank_angle) if c.shape == "trapezoidal" else 90.0,
+            bank_angle_deg=float(c.bank_angle or 90.0) if c.shape == "trapezoidal" else 90.0,
             cells_across=m.cells_across,
             cells_depth=m.cells_depth,
             grading_across=m.grading_across,
@@ -141,7 +146,7 @@ def section_values(scene: Scene, plan: SectionPlan, ref: Reference) -> dict[str,
         "bedArea": _num("bedArea", plan.length),
         "wallCondition": "noSlip" if c.sidewall == "rough" else "slip",
         "slidingPatches": "(walls)" if smooth else "()",
-        "wallFriction": _num("wallFriction", c.wall_friction if smooth else 0.0),
+        "wallFriction": _num("wallFriction", (c.wall_friction or 0.0) if smooth else 0.0),
         "slipVelocityFloor": _num(
             "slipVelocityFloor", slip_velocity_floor(scene, ref) if smooth else 0.0
         ),
@@ -492,6 +497,7 @@ def evaluate_section(
     q = f * float(np.sum(u * area))
     q_ref = f * solution.discharge
     u_ref = _interpolate(solution, z, y)
+    interior = y <= INTERIOR_FRACTION * c.depth
     forces = read_forces(case / "log.simpleFoam")
     weight = forces.pop("weight")
     bed = forces.pop("bed", 0.0)
@@ -521,6 +527,10 @@ def evaluate_section(
         "mean_velocity_m_s": q / plan.wetted.area,
         "max_velocity_foam_m_s": float(np.max(u)),
         "velocity_max_rel_error": float(np.max(np.abs(u - u_ref)) / np.max(np.abs(u_ref))),
+        # below the top 10 %: the free surface's log singularity meets the banks there
+        "velocity_max_rel_error_interior": float(
+            np.max(np.abs(u - u_ref)[interior]) / np.max(np.abs(u_ref))
+        ),
         "weight_downslope_N_per_m": f * weight / plan.length,
         "bed_force_N_per_m": f * bed / plan.length,
         "wall_force_N_per_m": f * walls / plan.length,
