@@ -305,3 +305,35 @@ def test_cli_runs_a_section_and_prints_its_summary(foam: FoamEnvironment, tmp_pa
     s: dict[str, Any] = json.loads(done.stdout)
     assert s["cells"] == 240 and s["shape"] == "rectangular" and s["converged"]
     assert (out / "section.csv").is_file() and not (out / "profile.csv").exists()
+
+
+def test_wide_rough_channel_tends_to_the_plane(foam: FoamEnvironment, tmp_path: Path) -> None:
+    """2. Rough walls: q/W rises towards the plane's q as W/h grows, and the centreline profile
+    of a wide channel is the 1-D column's (the in-process curve from W/h = 0.5 to 50 is in
+    tests/test_section_reference.py and docs/benchmarks.md)."""
+    base = load_scene("glass-beads-water")
+    h = base.channel.depth
+    common = {"mesh.cells_depth": 30, "mesh.grading_depth": 0.2}
+    plane = _frictionless(base, 30)
+    p = run_scene(plane, tmp_path / "plane", progress=False, plot=False, env=foam)
+    q1 = p["discharge_per_width_m2_s"]
+    ratios = []
+    for r, nz, wg in ((1.0, 12, 1.0), (5.0, 30, 0.2), (20.0, 40, 0.05)):
+        sc = base.with_values(
+            {"channel.width": r * h, "mesh.cells_across": nz, "mesh.grading_across": wg, **common}
+        )
+        s = run_scene(sc, tmp_path / f"w{r}", progress=False, plot=False, env=foam)
+        ratios.append(s["discharge_per_width_m2_s"] / q1)
+        assert abs(s["discharge_rel_error"]) < REFERENCE_BOUND
+    print(f"\nOpenFOAM rough walls q/q_1D at W/h = 1, 5, 20: {ratios}")
+    assert ratios[0] < ratios[1] < ratios[2] < 1.0
+    # a wall layer of fixed size: 1 - q/q_1D ~ 0.6 h/W (the in-process curve) -> 0.97 at 20
+    assert ratios[2] == pytest.approx(1.0 - 0.6 / 20.0, abs=0.01)
+    t = _section(tmp_path / "w20.0")
+    col = _section(tmp_path / "plane")
+    axis = t["z_m"] == np.min(t["z_m"])  # the cells next to the symmetry plane
+    ref_axis = col["z_m"] == np.min(col["z_m"])
+    order, ref_order = np.argsort(t["y_m"][axis]), np.argsort(col["y_m"][ref_axis])
+    u, u1 = t["u_foam_m_s"][axis][order], col["u_foam_m_s"][ref_axis][ref_order]
+    inside = t["y_m"][axis][order] <= 0.9 * h
+    assert np.max(np.abs(u - u1)[inside]) / np.max(u1) < 2e-3
