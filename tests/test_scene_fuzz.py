@@ -66,6 +66,7 @@ ZERO_WHEN_UNUSED = (
     "fluidKinematicViscosity",
     "wallFriction",
     "slipVelocityFloor",
+    "secantBlend",
 )
 PER_KEY = settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
 

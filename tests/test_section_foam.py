@@ -115,9 +115,6 @@ def _frictionless(scene: Scene, cells: int) -> Scene:
             "mesh.grading_across": 1.0,
             "solver.discharge_tolerance": 1e-11,
             "solver.tolerance": 1e-9,
-            # the column's tangent iteration: with shear-free walls the gradient is normal to
-            # the bed, so the anisotropic tangent of the source is the 1-D one exactly
-            "solver.linearization": "newton",
         }
     )
 

@@ -11,6 +11,7 @@ from fricoll.base.errors import SceneError
 from fricoll.core.scene import SECTION_MESH_DEFAULTS, parse_scene, scene_to_toml
 from fricoll.core.section_scene import (
     SECTION_DISCHARGE_TOLERANCE,
+    SECTION_SECANT_BLEND,
     uses_gmsh,
     wetted_section,
 )
@@ -35,13 +36,13 @@ def test_a_width_makes_a_section_with_resolved_defaults() -> None:
     for key in ("cells_across", "cells_depth", "grading_across", "grading_depth"):
         assert getattr(s.mesh, key) == SECTION_MESH_DEFAULTS[key] == d[f"mesh.{key}"]
     assert s.mesh.bed_cell_ratio is None  # blockMesh sections have no gmsh size ratio
-    assert d["solver.linearization"] == "picard" == s.solver.linearization
+    assert s.solver.linearization == "newton" and "solver.linearization" in d
+    assert s.solver.secant_blend == SECTION_SECANT_BLEND == d["solver.secant_blend"]
     assert s.solver.discharge_tolerance == SECTION_DISCHARGE_TOLERANCE
     # a scene key given explicitly stays as given
-    n = load_scene(BASE).with_values({"channel.width": 0.2, "solver.linearization": "newton"})
-    assert n.solver.linearization == "newton" and "solver.linearization" not in dict(
-        n.defaults_used
-    )
+    n = load_scene(BASE).with_values({"channel.width": 0.2, "solver.linearization": "picard"})
+    assert n.solver.linearization == "picard" and n.solver.secant_blend is None
+    assert "solver.linearization" not in dict(n.defaults_used)
 
 
 def test_one_d_scenes_are_unchanged() -> None:
@@ -125,6 +126,10 @@ def test_one_d_scenes_are_unchanged() -> None:
             r"by blockMesh",
         ),
         (
+            {"channel.width": 0.2, "solver.linearization": "picard", "solver.secant_blend": 0.2},
+            r"secant_blend = 0.2: allowed 0 or no key with linearization = 'picard'",
+        ),
+        (
             {"channel.width": 0.2, "solver.initial": "theory"},
             r"initial = 'theory': allowed 'rest' in a cross-section",
         ),
@@ -145,7 +150,8 @@ def test_surveyed_section_keys_round_trip_through_scene_toml(tmp_path: Path) -> 
         {"channel.shape": "surveyed", "channel.section": GULLY, "channel.depth": 0.3}
     )
     assert s.channel.section == tuple((float(z), float(y)) for z, y in GULLY)
-    assert uses_gmsh("surveyed", None) and s.mesh.cells_depth == 40
+    assert uses_gmsh("surveyed", None)
+    assert s.mesh.cells_depth == SECTION_MESH_DEFAULTS["cells_depth"]
     again = tmp_path / "again.toml"
     again.write_text(scene_to_toml(s))
     t = load_scene(again)

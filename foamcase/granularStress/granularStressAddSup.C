@@ -16,9 +16,14 @@
 // (nuT) along the gradient, soft (nuS) across it. Its normal-normal part on a
 // face of unit normal nf is nuA = c2 nuT + (1 - c2) nuS, c2 = (nf & n)^2. In
 // the 1-D column every shearing face has nf parallel to g (c2 = 1, nuA = nuT);
-// in a cross-section an isotropic nuT under-damps the faces along the isovels
-// and the iterations oscillate. Faces normal to e (the cyclic pair) carry no
-// shear in fully developed flow and keep nuT, as where g = 0.
+// in a cross-section an isotropic nuT under-damps the faces along the isovels.
+// Faces normal to e (the cyclic pair) carry no shear in fully developed flow
+// and keep nuT, as where g = 0. The cross part of the tangent stays explicit,
+// and where nuT << nuS (near the plugs) that lagged part keeps a 2-D iteration
+// from contracting; "secantBlend" b moves the implicit coefficient the
+// fraction b of the way to nuS, nuA + b (nuS - nuA): 0 (the default, 1-D) is
+// the tangent, 1 the secant; 0.1 converges 2-D sections 2-6 times faster than
+// the secant (picard) iteration.
 // Restricting the correction to e keeps the cross-stream components, which the
 // tangent would under-damp (nuT << nuS where friction dominates), implicit;
 // it is exact for unidirectional flow, u = u(y, z) e. For the same reason the
@@ -82,9 +87,11 @@ forAll(nuS.boundaryField(), patchi)
 }
 
 const vector e(law.flowDirection);
+const scalar blend = coeffs_.getOrDefault<scalar>("secantBlend", 0);  // [0, 1]
 if (law.newton)
 {
-    // anisotropic tangent: nuA = c2 nuT + (1 - c2) nuS on each face (see above)
+    // anisotropic tangent: nuA = c2 nuT + (1 - c2) nuS on each face (see above),
+    // moved towards the secant by "secantBlend" (0: the tangent, 1: the secant)
     const surfaceVectorField gu(gradUf & e);
     forAll(nuT, facei)
     {
@@ -93,6 +100,10 @@ if (law.newton)
         {
             const scalar c2 = sqr(nf[facei] & gu[facei])/g2;
             nuT[facei] = c2*nuT[facei] + (1 - c2)*nuS[facei];
+        }
+        if (blend > 0)
+        {
+            nuT[facei] += blend*(nuS[facei] - nuT[facei]);
         }
     }
     forAll(nuT.boundaryField(), patchi)
@@ -108,6 +119,10 @@ if (law.newton)
             {
                 const scalar c2 = sqr(pN[i] & pG[i])/g2;
                 pT[i] = c2*pT[i] + (1 - c2)*pS[i];
+            }
+            if (blend > 0)
+            {
+                pT[i] += blend*(pS[i] - pT[i]);
             }
         }
     }

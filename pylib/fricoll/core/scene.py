@@ -157,6 +157,9 @@ class Solver:
     """Numerical settings of the OpenFOAM run."""
 
     linearization: str = "newton"  #: "newton" (tangent viscosity) or "picard" (secant)
+    #: newton: move each face's tangent coefficient this fraction towards the secant one
+    #: (0: the tangent, the 1-D default; 0.1 in a cross-section, docs/model.md section 11)
+    secant_blend: float | None = None
     unidirectional: bool = True  #: project U on the downslope direction (the 1-D column)
     relaxation: float = 1.0  #: momentum equation relaxation factor
     #: Coulomb shear-rate floor / the theory's bed shear rate [-] (reduced within E < 1e-3 of
@@ -317,6 +320,17 @@ def _points_check(v: list[Any]) -> tuple[str, str] | None:
     return (
         "a list of 3 to 10000 [z, y] pairs of finite numbers, m",
         "the surveyed bed and banks across the channel, z across and y up",
+    )
+
+
+def _secant_blend_check(v: float) -> tuple[str, str] | None:
+    """0 or 1e-6 ... 1: no subnormal blends in the case's dictionary."""
+    if v == 0.0 or 1e-6 <= v <= 1.0:
+        return None
+    return (
+        "0 or [1e-06, 1]",
+        "fraction of the way from the tangent (0) to the secant (1) coefficient of the newton "
+        "linearization; below 1e-6 it is the tangent to round-off",
     )
 
 
@@ -504,6 +518,7 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
     },
     "solver": {
         "linearization": (str, _choice(LINEARIZATIONS)),
+        "secant_blend": (_NUM, _secant_blend_check),
         "unidirectional": (bool, None),
         "relaxation": (
             _NUM,

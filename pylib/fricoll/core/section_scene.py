@@ -31,6 +31,9 @@ _GMSH_MESH_KEYS = ("cells_depth", "bed_cell_ratio")
 BLOCK_MESH_MIN_BANK_ANGLE = 45.0
 #: [solver] discharge_tolerance of a cross-section (docs/benchmarks.md, sections)
 SECTION_DISCHARGE_TOLERANCE = 1e-8
+#: [solver] secant_blend of a cross-section: 0.02 left the rough flume oscillating, 0.05 and
+#: 0.1 converged every shipped section (docs/benchmarks.md, "Cross-sections")
+SECTION_SECANT_BLEND = 0.1
 #: [solver] tolerance (largest final Ux residual) of a cross-section
 SECTION_RESIDUAL_TOLERANCE = 1e-7
 
@@ -138,6 +141,14 @@ def check_section(values: dict[str, dict[str, Any]], source: str, problems: list
             + ("no slip" if sidewall == "rough" else "shear free")
             + ": no Coulomb sliding",
         )
+    solver = values["solver"]
+    if solver.get("linearization") == "picard" and solver.get("secant_blend", 0.0) > 0.0:
+        bad(
+            "[solver] secant_blend",
+            solver["secant_blend"],
+            "0 or no key with linearization = 'picard'",
+            "it moves the newton tangent towards the secant; picard is the secant already",
+        )
     initial = values["solver"].get("initial", "rest")
     if initial != "rest":
         bad(
@@ -184,9 +195,12 @@ def section_defaults(values: dict[str, dict[str, Any]]) -> list[tuple[str, str, 
     if "tolerance" not in values["solver"]:
         # the last Ux residual follows the last change: about 0.5 x the discharge change
         out.append(("solver", "tolerance", SECTION_RESIDUAL_TOLERANCE))
-    if "linearization" not in values["solver"]:
-        # the tangent (newton) iteration oscillates in 2-D (docs/model.md §11): secant
-        out.append(("solver", "linearization", "picard"))
+    if (
+        "secant_blend" not in values["solver"]
+        and values["solver"].get("linearization", "newton") == "newton"
+    ):
+        # the pure tangent iteration does not contract in 2-D (docs/model.md section 11)
+        out.append(("solver", "secant_blend", SECTION_SECANT_BLEND))
     shape = ch.get("shape", "rectangular")
     keys = _GMSH_MESH_KEYS if uses_gmsh(shape, ch.get("bank_angle")) else _BLOCK_MESH_KEYS
     for key in keys:

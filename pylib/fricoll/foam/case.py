@@ -175,6 +175,7 @@ def case_values(scene: Scene, ref: Reference | None = None) -> dict[str, str]:
         else 0.0,
         "shearRateFloor": shear_rate_floor(scene, ref),
         "viscosityCap": viscosity_cap(scene, ref),
+        "secantBlend": s.secant_blend or 0.0,
         "wallFriction": 0.0,
         "slipVelocityFloor": 0.0,
     }
@@ -200,7 +201,8 @@ _GROUPS = (
     ("Fluid and mixture [Pa s, kg/m^3, m^2/s]", (
         "fluidViscosity", "mixtureDensity", "fluidKinematicViscosity")),
     ("Granular stress (read by the coded source; see granularStressCode)", (
-        "closure", "linearization", "unidirectional", "buoyantDensity", "particleDensity",
+        "closure", "linearization", "secantBlend", "unidirectional", "buoyantDensity",
+        "particleDensity",
         "particleDiameter", "gravity", "slope", "frictionCoefficient",
         "collisionalCoefficient", "muS", "mu2", "I0", "closureViscosity", "yieldStress",
         "shearRateFloor", "viscosityCap")),
