@@ -309,6 +309,7 @@ def _run_section(
         vtk=vtk,
         notify=notify,
         collect=collect,
+        on_solve=_start_section_preload if plot else None,
         parallel=parallel,
     )
     t = time.perf_counter()
@@ -336,6 +337,18 @@ def _start_preload() -> None:
     """Import matplotlib (~0.45 s) in a thread while blockMesh and simpleFoam run in their own
     processes: the main thread then only waits on their output (docs/benchmarks.md)."""
     threading.Thread(target=_preload_figures, name="fricoll-preload", daemon=True).start()
+
+
+def _start_section_preload() -> None:
+    """Import pyvista and VTK (~1.3 s) in a thread while OpenFOAM runs (section.png)."""
+    threading.Thread(target=_preload_section_figure, name="fricoll-preload", daemon=True).start()
+
+
+def _preload_section_figure() -> None:
+    with contextlib.suppress(Exception):  # the real import reports any problem
+        import fricoll.post.section_figure as fig
+
+        fig.preload()
 
 
 def _preload_figures() -> None:

@@ -69,6 +69,13 @@ def _pyvista() -> Any:
     return pyvista
 
 
+def preload() -> None:
+    """Import pyvista and VTK now (e.g. in a thread while the solver runs): the first picture
+    of a process then does not pay for them."""
+    pv = _pyvista()
+    _ = pv.Plotter  # the plotting module (and the matplotlib it pulls in) loads lazily
+
+
 def nice_step(span: float, target: int) -> float:
     """A round step (1, 2, 2.5 or 5 times a power of ten) cutting ``span`` into about
     ``target`` parts."""
