@@ -95,16 +95,7 @@ if (law.newton)
     const surfaceVectorField gu(gradUf & e);
     forAll(nuT, facei)
     {
-        const scalar g2 = magSqr(gu[facei]);
-        if (g2 > VSMALL && mag(nf[facei] & e) < 0.5)
-        {
-            const scalar c2 = sqr(nf[facei] & gu[facei])/g2;
-            nuT[facei] = c2*nuT[facei] + (1 - c2)*nuS[facei];
-        }
-        if (blend > 0)
-        {
-            nuT[facei] += blend*(nuS[facei] - nuT[facei]);
-        }
+        nuT[facei] = law.faceTangent(nuS[facei], nuT[facei], nf[facei], gu[facei], blend);
     }
     forAll(nuT.boundaryField(), patchi)
     {
@@ -114,16 +105,7 @@ if (law.newton)
         const fvsPatchVectorField& pN = nf.boundaryField()[patchi];
         forAll(pT, i)
         {
-            const scalar g2 = magSqr(pG[i]);
-            if (g2 > VSMALL && mag(pN[i] & e) < 0.5)
-            {
-                const scalar c2 = sqr(pN[i] & pG[i])/g2;
-                pT[i] = c2*pT[i] + (1 - c2)*pS[i];
-            }
-            if (blend > 0)
-            {
-                pT[i] += blend*(pS[i] - pT[i]);
-            }
+            pT[i] = law.faceTangent(pS[i], pT[i], pN[i], pG[i], blend);
         }
     }
 }

@@ -179,6 +179,34 @@ struct StressLaw
         return rhoB*g*cosTheta*max(h - (y - yBed), scalar(0));
     }
 
+    //- The implicit coefficient of the newton linearization on a face of unit
+    //  normal nf [m^2/s]: the normal-normal part c2 nuT + (1 - c2) nuS of the
+    //  tangent tensor, c2 = (nf & gu)^2/|gu|^2 (gu = grad(U & e) on the face),
+    //  then moved the fraction blend towards nuS; nuT where gu = 0 or the face
+    //  is normal to the flow (no shear there in fully developed flow)
+    scalar faceTangent
+    (
+        const scalar nuS,
+        const scalar nuT,
+        const vector& nf,
+        const vector& gu,
+        const scalar blend
+    ) const
+    {
+        scalar nuA = nuT;
+        const scalar g2 = magSqr(gu);
+        if (g2 > VSMALL && mag(nf & flowDirection) < 0.5)
+        {
+            const scalar c2 = sqr(nf & gu)/g2;
+            nuA = c2*nuT + (1 - c2)*nuS;
+        }
+        if (blend > 0)
+        {
+            nuA += blend*(nuS - nuA);
+        }
+        return nuA;
+    }
+
     //- Secant and tangent kinematic viscosities [m^2/s] at shear rate
     //  gd >= 0 [1/s] and effective normal stress sig >= 0 [Pa]:
     //  nuS = tau/(rho gd), nuT = (dtau/dgd)/rho, both capped at nuMax

@@ -233,6 +233,18 @@ def run(
     return Result(summary, out_path, out_path / "case", sc)
 
 
+def _summary_in_out(summary: dict[str, Any], out_path: Path, copy: Path) -> dict[str, Any]:
+    """The run's summary with its paths in ``out`` (where the attempt is swapped in), and the
+    time the outputs start (``_outputs_t``, popped by :func:`run`)."""
+    out = dict(summary)
+    out["_outputs_t"] = time.perf_counter()
+    final_case = out_path / "case"
+    out["case"] = str(final_case)
+    if "vtk_file" in out:
+        out["vtk_file"] = str(final_case / Path(out["vtk_file"]).relative_to(copy))
+    return out
+
+
 def _run_column(
     sc: Scene,
     case: Path,
@@ -261,13 +273,7 @@ def _run_column(
         collect=collect,
         on_solve=_start_preload if (plot or vtk) else None,
     )
-    t = time.perf_counter()
-    summary = dict(column.summary)
-    summary["_outputs_t"] = t
-    final_case = out_path / "case"
-    summary["case"] = str(final_case)
-    if "vtk_file" in summary:
-        summary["vtk_file"] = str(final_case / Path(summary["vtk_file"]).relative_to(copy))
+    summary = _summary_in_out(column.summary, out_path, copy)
     results.write("profile.csv", profile_csv(column.profile))
     if plot:
         from fricoll.post.plots import plot_profile
@@ -312,13 +318,7 @@ def _run_section(
         on_solve=_start_section_preload if plot else None,
         parallel=parallel,
     )
-    t = time.perf_counter()
-    summary = dict(sec.summary)
-    summary["_outputs_t"] = t
-    final_case = out_path / "case"
-    summary["case"] = str(final_case)
-    if "vtk_file" in summary:
-        summary["vtk_file"] = str(final_case / Path(summary["vtk_file"]).relative_to(copy))
+    summary = _summary_in_out(sec.summary, out_path, copy)
     results.write("section.csv", section_csv(sec.table))
     if plot:
         import tempfile

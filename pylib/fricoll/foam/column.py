@@ -28,7 +28,7 @@ from fricoll.foam.case import coded_source, write_case
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.fields import face_heights, latest_time, read_vector_field
 from fricoll.foam.library_cache import ensure_library
-from fricoll.foam.runner import run_app
+from fricoll.foam.runner import finish_case, run_app
 
 INTERIOR_FRACTION = 0.9  # cells with y/h <= 0.9 count as interior (the surface is singular)
 _RESIDUAL = re.compile(r"Solving for (U[xyz]), Initial residual = (\S+),")
@@ -181,15 +181,7 @@ def run_column(
     timings["simpleFoam_s"] = solve.wall_time_s
     iterations = int(float(solve.last_time)) if solve.last_time else 0
     check_converged(scene, monitor, solve, tol, case)
-    if vtk:
-        from fricoll.foam.vtk import write_vtk
-
-        t = time.perf_counter()
-        vtk_rel = write_vtk(env, case).relative_to(case)
-        timings["vtk_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    local = collect(case) if collect is not None else case
-    timings["collect_s"] = time.perf_counter() - t
+    local, vtk_rel = finish_case(env, case, vtk, collect, timings)
     t = time.perf_counter()
     result = evaluate(scene, local, ref)
     timings["read_results_s"] = time.perf_counter() - t
@@ -209,7 +201,7 @@ def run_column(
         "openfoam_version": env.version,
         "solver_wall_time_s": timings["simpleFoam_s"],
     }
-    if vtk:
+    if vtk_rel is not None:
         from fricoll.foam.vtk import check_vtk
 
         summary.update(check_vtk(local / vtk_rel, profile["u_foam_m_s"]))

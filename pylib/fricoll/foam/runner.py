@@ -178,3 +178,26 @@ def _progress(app: str, total: int | None):
     from tqdm import tqdm
 
     return tqdm(total=total, desc=app, unit="it", leave=False, dynamic_ncols=True)
+
+
+def finish_case(
+    env: FoamEnvironment,
+    case: Path,
+    vtk: bool,
+    collect: Callable[[Path], Path] | None,
+    timings: dict[str, float],
+) -> tuple[Path, Path | None]:
+    """After a converged run: ``foamToVTK`` if ``vtk``, then ``collect(case)`` (the folder the
+    results are read from: as root a copy out of the solver account's case). Returns that
+    folder and the VTK file relative to the case (None without ``vtk``); times both."""
+    vtk_rel = None
+    if vtk:
+        from fricoll.foam.vtk import write_vtk
+
+        t = time.perf_counter()
+        vtk_rel = write_vtk(env, case).relative_to(case)
+        timings["vtk_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    local = collect(case) if collect is not None else case
+    timings["collect_s"] = time.perf_counter() - t
+    return local, vtk_rel

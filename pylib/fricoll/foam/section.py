@@ -40,7 +40,7 @@ from fricoll.foam.column import (
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.fields import latest_time, read_field, read_points, read_vector_field
 from fricoll.foam.library_cache import ensure_library
-from fricoll.foam.runner import run_app
+from fricoll.foam.runner import finish_case, run_app
 from fricoll.foam.section_mesh import (
     BlockSection,
     PlanarMesh,
@@ -309,15 +309,7 @@ def run_section(
             env, "reconstructPar", case, args=("-latestTime",)
         ).wall_time_s
     iterations = int(float(solve.last_time)) if solve.last_time else 0
-    if vtk:
-        from fricoll.foam.vtk import write_vtk
-
-        t = time.perf_counter()
-        vtk_rel = write_vtk(env, case).relative_to(case)
-        timings["vtk_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    local = collect(case) if collect is not None else case
-    timings["collect_s"] = time.perf_counter() - t
+    local, vtk_rel = finish_case(env, case, vtk, collect, timings)
     t = time.perf_counter()
     worker.join()
     timings["reference_wait_s"] = time.perf_counter() - t
@@ -342,7 +334,7 @@ def run_section(
             "solver_wall_time_s": timings["simpleFoam_s"],
         }
     )
-    if vtk:
+    if vtk_rel is not None:
         summary["vtk_file"] = str(local / vtk_rel)
     summary["timings_s"] = timings
     return SectionRun(local, summary, table, solution, plan)
