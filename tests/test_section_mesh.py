@@ -4,7 +4,9 @@ checkMesh, with cell counts, areas and patch areas against hand-computed geometr
 from __future__ import annotations
 
 import math
+import shutil
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -14,6 +16,7 @@ from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.fields import read_points
 from fricoll.foam.section_mesh import (
     BlockSection,
+    PlanarMesh,
     SurveyedSection,
     build_mesh,
     extrude,
@@ -199,3 +202,85 @@ def test_bad_surveyed_mesh_sizes_are_named() -> None:
         SurveyedSection(GULLY, GULLY_DEPTH, cell_size=0.0)
     with pytest.raises(SectionError, match="has 2 points"):
         SurveyedSection(((0.0, 1.0), (1.0, 1.0)), 0.5, cell_size=0.1)
+
+
+def _meshio_extrusion(planar: PlanarMesh, length: float) -> Any:
+    """The one-cell extrusion of ``planar`` as a meshio mesh with gmsh physical groups: wedges
+    and hexahedra, the side faces of the boundary edges tagged by patch, the two end faces as
+    ``upstream`` (x = 0) and ``downstream`` (x = length); built here, apart from ``extrude``."""
+    import meshio
+
+    nn = len(planar.nodes)
+    pts = np.zeros((2 * nn, 3))
+    pts[:, 1] = np.tile(planar.nodes[:, 1], 2)
+    pts[:, 2] = np.tile(planar.nodes[:, 0], 2)
+    pts[nn:, 0] = length
+    names = sorted({*planar.boundary.values(), "upstream", "downstream"})
+    tag = {name: k for k, name in enumerate(names, start=1)}
+    volume_tag = len(names) + 1
+    blocks: dict[tuple[str, int], list[list[int]]] = {}
+
+    def add(kind: str, t: int, conn: list[int]) -> None:
+        blocks.setdefault((kind, t), []).append(conn)
+
+    for elem in planar.elements:
+        e = list(elem)
+        # counter-clockwise in (z, y) is clockwise seen from +x: reversed, the base's
+        # right-hand normal points to the top layer at x = length, as gmsh orders cells
+        base = e[::-1]
+        add("wedge" if len(e) == 3 else "hexahedron", volume_tag, base + [i + nn for i in base])
+        end = "triangle" if len(e) == 3 else "quad"
+        add(end, tag["upstream"], e)
+        add(end, tag["downstream"], [i + nn for i in e])
+    for (a, b), patch in planar.boundary.items():
+        add("quad", tag[patch], [a, b, b + nn, a + nn])
+    cells = [(kind, np.array(conn)) for (kind, _), conn in blocks.items()]
+    phys = [np.full(len(conn), t) for (_, t), conn in blocks.items()]
+    field_data = {name: np.array([t, 2]) for name, t in tag.items()}
+    field_data["section"] = np.array([volume_tag, 3])
+    return meshio.Mesh(
+        pts,
+        cells,
+        cell_data={"gmsh:physical": phys, "gmsh:geometrical": phys},
+        field_data=field_data,
+    )
+
+
+@pytest.mark.openfoam
+def test_our_polymesh_writer_agrees_with_gmshToFoam(foam: FoamEnvironment, tmp_path: Path) -> None:
+    """The surveyed mesh written by fricoll against the same extrusion brought in through
+    meshio (gmsh 2.2 file) and OpenFOAM's own converter gmshToFoam: the same cells, volume and
+    patch areas (checkMesh and the polyMesh files of both)."""
+    import meshio
+
+    from fricoll.foam.runner import run_app
+    from fricoll.foam.section_mesh import read_mesh_report, write_mesh_case
+
+    mesh = SurveyedSection(GULLY, GULLY_DEPTH, cell_size=0.3, bed_cell_size=0.1)
+    ours = build_mesh(foam, mesh, tmp_path / "ours")
+    planar, _half = surveyed_planar_mesh(mesh)
+    work = foam.new_work_case("gmshToFoam")
+    case = work if work is not None else tmp_path / "converted"
+    try:
+        write_mesh_case(case, mesh)  # controlDict, schemes, solution (and our polyMesh)
+        shutil.rmtree(case / "constant" / "polyMesh")
+        msh = case / "section.msh"
+        meshio.write(msh, _meshio_extrusion(planar, mesh.slope_length()), "gmsh22", binary=False)
+        foam.hand_over(case)
+        run_app(foam, "gmshToFoam", case, args=(str(msh),))
+        run_app(foam, "checkMesh", case, args=("-constant",))
+        dest = tmp_path / "converted"
+        if work is not None:
+            foam.retrieve(case, dest, None)
+        theirs = read_mesh_report(dest)
+    finally:
+        if work is not None:
+            foam.discard(work)
+    assert ours.ok and theirs.ok, theirs.check_log[-2000:]
+    assert theirs.cells == ours.cells == len(planar.elements)
+    assert theirs.volume_m3 == pytest.approx(ours.volume_m3, rel=GEOMETRY_RTOL)
+    for patch in ("bed", "surface", "upstream", "downstream"):
+        assert theirs.patch_faces[patch] == ours.patch_faces[patch], patch
+        assert theirs.patch_areas_m2[patch] == pytest.approx(
+            ours.patch_areas_m2[patch], rel=GEOMETRY_RTOL
+        ), patch
