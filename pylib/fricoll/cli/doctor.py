@@ -38,6 +38,15 @@ TEMPLATE_FILES = (
     "system/sceneValues",
 )
 CODE_FILES = ("granularStressLaw.H", "granularStressAddSup.C", "granularStressCorrect.C")
+SECTION_FILES = (
+    "template/0/U",
+    "template/0/p",
+    "template/Allrun",
+    "template/Allclean",
+    "template/system/fvSolution",
+    "rectangular/system/blockMeshDict",
+    "trapezoidal/system/blockMeshDict",
+)
 
 
 @dataclass(frozen=True)
@@ -54,7 +63,9 @@ def _data_checks() -> list[Check]:
     out = []
     case_files = [f"template/{f}" for f in TEMPLATE_FILES]
     case_files += [f"granularStress/{f}" for f in CODE_FILES]
-    for name, files in (("foamcase", case_files), ("scenes", ["glass-beads-water.toml"])):
+    case_files += [f"section/{f}" for f in SECTION_FILES]
+    scenes = ["glass-beads-water.toml", "flume-rough-walls.toml", "surveyed-gully.toml"]
+    for name, files in (("foamcase", case_files), ("scenes", scenes)):
         try:
             d = data_dir(name)
         except FricollError as exc:
@@ -83,7 +94,9 @@ def _foam_checks(clean: bool) -> list[Check]:
         return [Check("OpenFOAM environment", "FAIL", str(exc), SETUP)]
     top = Path(env.env["WM_PROJECT_DIR"])
     out = [Check("OpenFOAM environment", "ok", f"{env.version} ({env.wm_options}) in {top}")]
-    apps = ["simpleFoam", "blockMesh", "foamToVTK", "foamDictionary"]
+    # checkMesh, decomposePar, reconstructPar, mpirun: cross-sections (serial and --parallel)
+    apps = ["simpleFoam", "blockMesh", "foamToVTK", "foamDictionary", "checkMesh"]
+    apps += ["decomposePar", "reconstructPar", "mpirun"]
     path = env.env.get("PATH", "")
     missing = [a for a in apps if shutil.which(a, path=path) is None]
     out.append(
