@@ -156,6 +156,10 @@ def test_surveyed_section_keys_round_trip_through_scene_toml(tmp_path: Path) -> 
     again.write_text(scene_to_toml(s))
     t = load_scene(again)
     assert t.channel == s.channel and t.mesh == s.mesh
+    # and a surveyed scene changes like any other (to_dict gives TOML's lists)
+    u = t.with_values({"mesh.bed_cell_ratio": 0.25, "channel.depth": 0.25})
+    assert u.channel.section == s.channel.section and u.mesh.bed_cell_ratio == 0.25
+    assert load_scene("surveyed-gully").with_values({"channel.slope": 21.0}).channel.is_section
     w = wetted_section(t.channel)
     assert w.depth == 0.3 and min(w.polygon[:, 1]) == 0.0
 

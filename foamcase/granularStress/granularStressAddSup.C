@@ -22,8 +22,8 @@
 // and where nuT << nuS (near the plugs) that lagged part keeps a 2-D iteration
 // from contracting; "secantBlend" b moves the implicit coefficient the
 // fraction b of the way to nuS, nuA + b (nuS - nuA): 0 (the default, 1-D) is
-// the tangent, 1 the secant; 0.1 converges 2-D sections 2-6 times faster than
-// the secant (picard) iteration.
+// the tangent, 1 the secant; 0.3 (fricoll's default for sections) converges
+// them 2-3 times faster than the secant (picard) iteration.
 // Restricting the correction to e keeps the cross-stream components, which the
 // tangent would under-damp (nuT << nuS where friction dominates), implicit;
 // it is exact for unidirectional flow, u = u(y, z) e. For the same reason the

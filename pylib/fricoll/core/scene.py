@@ -201,7 +201,7 @@ class Scene:
         out: dict[str, Any] = {"name": self.name}
         for table in TABLES:
             values = asdict(getattr(self, table))
-            out[table] = {k: v for k, v in values.items() if v is not None}
+            out[table] = {k: _as_toml(v) for k, v in values.items() if v is not None}
         return out
 
     def replace(self, **tables: dict[str, Any]) -> Scene:
@@ -240,6 +240,11 @@ class Scene:
             else:
                 tables.setdefault(table, {})[key] = value
         return self.replace(**tables)
+
+
+def _as_toml(v: Any) -> Any:
+    """A value as TOML reads it: tuples (a surveyed section) as lists."""
+    return [_as_toml(x) for x in v] if isinstance(v, tuple) else v
 
 
 # --- key specifications ----------------------------------------------------------------------

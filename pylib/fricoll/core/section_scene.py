@@ -31,9 +31,10 @@ _GMSH_MESH_KEYS = ("cells_depth", "bed_cell_ratio")
 BLOCK_MESH_MIN_BANK_ANGLE = 45.0
 #: [solver] discharge_tolerance of a cross-section (docs/benchmarks.md, sections)
 SECTION_DISCHARGE_TOLERANCE = 1e-8
-#: [solver] secant_blend of a cross-section: 0.02 left the rough flume oscillating, 0.05 and
-#: 0.1 converged every shipped section (docs/benchmarks.md, "Cross-sections")
-SECTION_SECANT_BLEND = 0.1
+#: [solver] secant_blend of a cross-section: 0.02 left the rough flume oscillating and 0.1 a
+#: W/h = 4 flume with 80 cells across; 0.2 and 0.3 converged every section tried (docs/model.md
+#: section 11); 0.3 keeps a margin
+SECTION_SECANT_BLEND = 0.3
 #: [solver] tolerance (largest final Ux residual) of a cross-section
 SECTION_RESIDUAL_TOLERANCE = 1e-7
 
