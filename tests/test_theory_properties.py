@@ -118,7 +118,9 @@ def test_granular_pressure_between_critical_slopes(scene) -> None:
     p1 = th.granular_pressure(y, f.h, f.g, th1, f.rho, f.rho_b, f.A, f.C, f.k)
     assert np.allclose(p1, sig1, rtol=1e-10)
     v1 = float(th.velocity_scale(f.A, f.R, f.g, th1, f.k, ratio))
-    assert v1 == 0.0 or v1 < 1e-7 * f.velocity_scale or math.isnan(v1)
+    # V is the square root of a difference that vanishes at theta1: round-off eps there gives
+    # V/V(theta) ~ sqrt(eps/(tan(theta) - tan(theta1))), up to ~1e-7 (hypothesis found 1.01e-7)
+    assert v1 == 0.0 or v1 < 1e-6 * f.velocity_scale or math.isnan(v1)
     # strictly inside: 0 < p < sigma' at the scene's slope; p < 0 beyond theta2
     p = th.granular_pressure(y, f.h, f.g, f.theta, f.rho, f.rho_b, f.A, f.C, f.k)
     sigma = th.effective_normal_stress(y, f.h, f.rho_b, f.g, f.theta)
