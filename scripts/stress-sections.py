@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Stress test of the cross-sections: try to break the 2-D OpenFOAM runs.
 
-Usage: .venv/bin/python scripts/stress-sections.py [--out DIR] [--quick] [--only ID,...]
+Usage: .venv/bin/python scripts/stress-sections.py [--out DIR] [--quick | --long] [--only ID,...]
 
 One-factor-at-a-time variations around six base scenes, plus combinations chosen because they
 look dangerous (docs/stability.md, "Cross-sections"). Every run is ``fricoll.api.run(scene,
@@ -20,9 +20,11 @@ the gully 20 deep):
   rectangle's arrest, fricoll.core.open_channel.bingham_critical_yield_stress).
 
 Axes: walls (rough, smooth mu_w 0.1 / 0.3, frictionless), shapes (W/h = 0.5, 2, 10, trapezoid
-60 deg on blockMesh and 30 deg on gmsh, the gully), numerics (secant_blend 0.05, 0.1, 0.3, 1;
-picard; regularization 1e-3, 1e-4, 1e-6; viscosity_cap 10, 100, 1e4), mesh (coarse, default,
-fine), slopes 0.25 and 1 deg above theta1 (mu(I): theta_s) and 0.25 deg below theta2.
+60 deg on blockMesh and 30 deg on gmsh, the gully), numerics (secant_blend 0.05, 0.1, 0.3 (the
+section default since commit 9694a22; 0.1 before), 1; picard; regularization 1e-3, 1e-4, 1e-6;
+viscosity_cap 10, 100, 1e4), mesh (coarse, default, fine), slopes 0.25 and 1 deg above theta1
+(mu(I): theta_s) and 0.25 deg below theta2; then a setting that fixes each failure, where one
+does. ``--long`` adds three fine-mesh runs near theta1 (3 to 5 minutes each).
 
 Writes ``DIR/stress.csv`` (one row per run, written as the sweep goes), ``DIR/stress.md`` (the
 markdown table, also printed) and ``DIR/runs/<id>/``; the case of a successful run is deleted
@@ -175,6 +177,7 @@ class Spec:
     slope: tuple[str, float] | None = None  #: ("theta1" | "theta2", offset in deg)
     yield_ratio: float = BINGHAM_RATIO  #: bingham: yield stress / tau_c of the (bed) rectangle
     quick: bool = False
+    long: bool = False  #: only with --long (a run of several minutes)
 
 
 def _width(base: str, w_over_h: float) -> dict[str, Any]:
@@ -259,8 +262,8 @@ def sweep() -> list[Spec]:
         "fc-blend0-default",
         "numerics",
         "fc",
-        "secant_blend 0, default mesh 60 x 40 (docs/model.md: does not converge)",
-        {"solver.secant_blend": 0.0, **block(60)},
+        "secant_blend 0, default mesh 60 x 40 (docs/model.md: no), max_iterations 500",
+        {"solver.secant_blend": 0.0, **block(60), "solver.max_iterations": 500},
     )
     # meshes
     for b in ("fc", "mui"):
@@ -337,10 +340,12 @@ def sweep() -> list[Spec]:
          {"channel.shape": "trapezoidal", "channel.bank_angle": 60.0, smooth[1]: 0.3},
          None, 0.5),
         # the section default before commit 9694a22 was secant_blend 0.1
-        ("bing-wh10-blend0.1", "bing", "W/h = 10 + secant_blend 0.1",
-         {**_width("bing", 10.0), **block(30, 40), "solver.secant_blend": 0.1}, None, 0.5),
-        ("bing-smooth0.3-blend0.1", "bing", "smooth 0.3 + secant_blend 0.1",
-         {smooth[0]: "smooth", smooth[1]: 0.3, "solver.secant_blend": 0.1}, None, 0.5),
+        ("bing-wh10-blend0.1", "bing", "W/h = 10 + secant_blend 0.1 (max_iterations 300)",
+         {**_width("bing", 10.0), **block(30, 40), "solver.secant_blend": 0.1,
+          "solver.max_iterations": 300}, None, 0.5),
+        ("bing-smooth0.3-blend0.1", "bing", "smooth 0.3 + secant_blend 0.1 (max_iterations 300)",
+         {smooth[0]: "smooth", smooth[1]: 0.3, "solver.secant_blend": 0.1,
+          "solver.max_iterations": 300}, None, 0.5),
         ("mui-trap30-mu0.3-blend0.1", "mui", "trapezoid 30 deg, smooth 0.3 + secant_blend 0.1 "
          "(max_iterations 150)",
          {"channel.shape": "trapezoidal", "channel.bank_angle": 30.0, **gmsh(30),
@@ -355,27 +360,36 @@ def sweep() -> list[Spec]:
     for cid, b, label, v, slope in (
         ("gully-t1-default", "gully", "theta1 + 0.25, cells_depth 30", gmsh(30),
          ("theta1", 0.25)),
-        ("gully-t1-fine", "gully", "theta1 + 0.25, cells_depth 60", gmsh(60), ("theta1", 0.25)),
         ("sed-default", "sed", "default 60 x 40", block(60), None),
         ("sed-fine", "sed", "fine 120 x 80", block(120), None),
     ):  # fmt: skip
         add(cid, "refinement", b, label, v, slope=slope)
+    blend01 = {"solver.secant_blend": 0.1}
+    for cid, b, label, v in (
+        ("gully-t1-fine", "gully", "theta1 + 0.25, cells_depth 60", gmsh(60)),
+        ("gully-t1-fine-blend0.1", "gully", "theta1 + 0.25, cells_depth 60, secant_blend 0.1",
+         {**gmsh(60), **blend01}),
+        ("fc-t1-fine-blend0.1", "fc", "theta1 + 0.25, fine 120 x 80, secant_blend 0.1",
+         {**block(120), **blend01}),
+    ):  # fmt: skip
+        add(cid, "refinement (--long)", b, label, v, slope=("theta1", 0.25), long=True)
     # a setting that fixes (or not) each failure of the sweep above
     by_id = {x.id: x for x in s}
-    bing_checks = {"solver.discharge_checks": 10}
+    bing_checks = {"solver.discharge_checks": 50}
     for fid, of, label, extra in (
         ("bing-fix-tol", "bing", "solver.tolerance 1e-6", {"solver.tolerance": 1e-6}),
-        ("bing-fix-checks", "bing", "discharge_checks 10", bing_checks),
-        ("bing-frictionless-fix", "bing-frictionless", "discharge_checks 10", bing_checks),
-        ("bing-wh0.5-fix", "bing-wh0.5", "discharge_checks 10", bing_checks),
-        ("bing-trap60-fix", "bing-trap60", "discharge_checks 10", bing_checks),
-        ("bing-cap10-fix", "bing-cap10", "discharge_checks 10", bing_checks),
+        ("bing-fix-checks", "bing", "discharge_checks 50", bing_checks),
+        ("bing-frictionless-fix", "bing-frictionless", "discharge_checks 50", bing_checks),
+        ("bing-wh0.5-fix", "bing-wh0.5", "discharge_checks 50", bing_checks),
+        ("bing-trap60-fix", "bing-trap60", "discharge_checks 50", bing_checks),
+        ("bing-cap10-fix", "bing-cap10", "discharge_checks 50", bing_checks),
         ("bing-wh10-fix", "bing-wh10", "discharge_checks 50", {"solver.discharge_checks": 50}),
         ("bing-smooth0.3-fix", "bing-smooth0.3", "discharge_checks 50",
          {"solver.discharge_checks": 50}),
         ("mui-trap30-fix-rough", "mui-trap30", "rough banks",
          {smooth[0]: "rough", smooth[1]: DELETE}),
         ("mui-trap30-fix", "mui-trap30", "wall_friction 0.3", {smooth[1]: 0.3}),
+        ("fc-t1-default-fix", "fc-t1-default", "secant_blend 0.1", blend01),
         ("fc-t1-picard-fix", "fc-t1-picard", "max_iterations 6000",
          {"solver.max_iterations": 6000}),
     ):  # fmt: skip
@@ -676,6 +690,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, default=Path("fricoll-out/stress-sections"))
     p.add_argument("--quick", action="store_true", help="a subset, under 3 minutes")
+    p.add_argument("--long", action="store_true", help="add three runs of 3-5 minutes each")
     p.add_argument("--only", default="", help="comma-separated run ids (after --quick)")
     p.add_argument("--timeout", type=float, default=300.0, help="per simpleFoam run [s]")
     p.add_argument("--keep", action="store_true", help="keep the cases of successful runs")
@@ -683,7 +698,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from fricoll.foam.environment import find_openfoam
 
-    specs = sweep()
+    specs = [x for x in sweep() if args.long or not x.long]
     if args.quick:
         specs = [x for x in specs if x.quick]
     if args.only:

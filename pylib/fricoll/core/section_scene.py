@@ -37,6 +37,8 @@ SECTION_DISCHARGE_TOLERANCE = 1e-8
 SECTION_SECANT_BLEND = 0.3
 #: [solver] tolerance (largest final Ux residual) of a cross-section
 SECTION_RESIDUAL_TOLERANCE = 1e-7
+#: ... and of a bingham cross-section (the plug's residual lags its discharge)
+SECTION_BINGHAM_RESIDUAL_TOLERANCE = 1e-4
 
 
 def _fmt(v: Any) -> str:
@@ -194,8 +196,17 @@ def section_defaults(values: dict[str, dict[str, Any]]) -> list[tuple[str, str, 
         # a discharge steady to 1e-8 per iteration is within about 2e-7 of the limit
         out.append(("solver", "discharge_tolerance", SECTION_DISCHARGE_TOLERANCE))
     if "tolerance" not in values["solver"]:
-        # the last Ux residual follows the last change: about 0.5 x the discharge change
-        out.append(("solver", "tolerance", SECTION_RESIDUAL_TOLERANCE))
+        # the last Ux residual follows the last change: about 0.5 x the discharge change; a
+        # bingham plug settles after its discharge (2e-7 ... 7e-6 when q is steady to 1e-8,
+        # docs/stability.md)
+        bingham = values["model"].get("closure") == "bingham"
+        out.append(
+            (
+                "solver",
+                "tolerance",
+                SECTION_BINGHAM_RESIDUAL_TOLERANCE if bingham else SECTION_RESIDUAL_TOLERANCE,
+            )
+        )
     if (
         "secant_blend" not in values["solver"]
         and values["solver"].get("linearization", "newton") == "newton"
