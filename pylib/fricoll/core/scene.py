@@ -44,7 +44,7 @@ LINEARIZATIONS = ("newton", "picard")
 INITIAL_FIELDS = ("rest", "theory", "twice-theory")
 SIDEWALLS = ("rough", "smooth", "frictionless")
 SHAPES = ("rectangular", "trapezoidal", "surveyed")
-#: [mesh] defaults of a cross-section (docs/benchmarks.md, "Sections: run time against error")
+#: [mesh] defaults of a cross-section (docs/benchmarks.md, "Cross-sections: run time against error")
 SECTION_MESH_DEFAULTS: dict[str, Any] = {
     "cells_across": 40,
     "cells_depth": 60,

@@ -29,7 +29,7 @@ _GMSH_MESH_KEYS = ("cells_depth", "bed_cell_ratio")
 #: below this bank angle a trapezoid is meshed by gmsh, not by the single blockMesh block,
 #: whose faces next to the bank are non-orthogonal by 90 - angle degrees (docs/model.md §11)
 BLOCK_MESH_MIN_BANK_ANGLE = 45.0
-#: [solver] discharge_tolerance of a cross-section (docs/benchmarks.md, sections)
+#: [solver] discharge_tolerance of a cross-section (docs/model.md section 11, "Convergence")
 SECTION_DISCHARGE_TOLERANCE = 1e-8
 #: [solver] secant_blend of a cross-section: 0.02 left the rough flume oscillating and 0.1 a
 #: W/h = 4 flume with 80 cells across; 0.2 and 0.3 converged every section tried (docs/model.md
