@@ -134,20 +134,36 @@ def add_commands(sub: argparse._SubParsersAction, argv: list[str] | None = None)
     # The studies import pandas, scipy and their own packages (0.2 s): a study's real parser is
     # built only when the command line names it; otherwise a stub lists it in --help.
     wanted = _command_word(argv)
-    for name, help_text in STUDIES.items():
+    for name, (module, help_text) in STUDIES.items():
         if name == wanted:
             import importlib
 
-            importlib.import_module(f"fricoll.studies.{name}").register(sub)
+            importlib.import_module(module).register(sub)
         else:
             sub.add_parser(name, help=help_text, add_help=False)
 
 
-#: the study commands and their one-line help (the real parsers live in fricoll.studies)
+#: the study commands: the module whose ``register(sub)`` builds the real parser, and the
+#: one-line help of the stub shown in ``fricoll --help``
 STUDIES = {
-    "bench": "benchmark run time against error (docs/benchmarks.md)",
-    "stress": "sweep that tries to break the solver (docs/stability.md)",
-    "compare": "run both closures at three depths and draw both discharge laws",
+    "bench": ("fricoll.studies.bench", "benchmark run time against error (docs/benchmarks.md)"),
+    "stress": ("fricoll.studies.stress", "sweep that tries to break the solver (docs/stability.md)"),
+    "compare": (
+        "fricoll.studies.compare",
+        "run both closures at three depths and draw both discharge laws",
+    ),
+    "sweep": (
+        "fricoll.studies.sweep",
+        "run a scene over a grid or a sampled design of its keys, on Dask (docs/sweeps.md)",
+    ),
+    "fit": (
+        "fricoll.studies.fit",
+        "fit model constants to measured profiles, velocities or discharges (docs/calibration.md)",
+    ),
+    "export": (
+        "fricoll.cli.export",
+        "the depth-averaged basal resistance for shallow-flow models (Voellmy mu, xi; a table)",
+    ),
 }
 
 
