@@ -147,7 +147,10 @@ def add_commands(sub: argparse._SubParsersAction, argv: list[str] | None = None)
 #: one-line help of the stub shown in ``fricoll --help``
 STUDIES = {
     "bench": ("fricoll.studies.bench", "benchmark run time against error (docs/benchmarks.md)"),
-    "stress": ("fricoll.studies.stress", "sweep that tries to break the solver (docs/stability.md)"),
+    "stress": (
+        "fricoll.studies.stress",
+        "sweep that tries to break the solver (docs/stability.md)",
+    ),
     "compare": (
         "fricoll.studies.compare",
         "run both closures at three depths and draw both discharge laws",

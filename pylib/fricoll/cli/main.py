@@ -1,4 +1,5 @@
-"""Command line: ``fricoll theory | run | doctor`` and the studies ``bench | stress | compare | sweep | fit | export``.
+"""Command line: ``fricoll theory | run | doctor`` and the studies
+``bench | stress | compare | sweep | fit | export``.
 
 Heavy libraries (matplotlib, pyvista, pandas) are imported inside the commands that use them, so
 ``fricoll --help`` answers at once. Errors meant for the user are printed without a traceback and
