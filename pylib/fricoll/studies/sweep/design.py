@@ -190,21 +190,15 @@ def _distribution(key: str, name: str, spec: str, kind: type) -> Axis:
     if len(parts) != len(names):
         raise DesignError(f"--vary {key}={spec}: allowed {name}:{':'.join(names)}")
     p = tuple(_number(key, s, n) for s, n in zip(parts, names, strict=True))
-    bad = {
-        "uniform": not p[0] < p[1],
-        "loguniform": not 0 < p[0] < p[1],
-        "normal": not p[1] > 0,
-        "lognormal": not (p[0] > 0 and p[1] > 0),
-        "triangular": not p[0] <= p[1] <= p[2] or p[0] == p[2],
-    }[name]
-    if bad:
-        need = {
-            "uniform": "LO < HI",
-            "loguniform": "0 < LO < HI",
-            "normal": "SD > 0",
-            "lognormal": "MEDIAN > 0 and SIGMA > 0",
-            "triangular": "LO <= MODE <= HI, LO < HI",
-        }[name]
+    checks = {  # name -> (holds, what must hold)
+        "uniform": (lambda: p[0] < p[1], "LO < HI"),
+        "loguniform": (lambda: 0 < p[0] < p[1], "0 < LO < HI"),
+        "normal": (lambda: p[1] > 0, "SD > 0"),
+        "lognormal": (lambda: p[0] > 0 and p[1] > 0, "MEDIAN > 0 and SIGMA > 0"),
+        "triangular": (lambda: p[0] <= p[1] <= p[2] and p[0] < p[2], "LO <= MODE <= HI, LO < HI"),
+    }
+    holds, need = checks[name]
+    if not holds():
         raise DesignError(f"--vary {key}={spec}: allowed {need}")
     return Axis(key=key, distribution=name, parameters=p)
 
