@@ -169,17 +169,18 @@ def _numbers(
 
 
 def summary_line(name: str, result: SweepResult) -> str:
-    """``sweep NAME: 48 points: 40 ok (12 cached), 6 refused, 2 failed; ...``"""
+    """``sweep NAME: 40 points: 25 ok, 15 refused; 25 run on 2 worker(s) (local), 0 cached,
+    in 4.1 s; results in DIR/results.parquet``"""
     n = result.numbers
     st = n["status"]
-    parts = [f"{st.get('ok', 0)} ok ({n['cached']} cached)"]
+    parts = [f"{st.get('ok', 0)} ok"]
     for key, word in (("invalid", "refused"), ("failed", "failed"), ("pending", "pending")):
         if st.get(key):
             parts.append(f"{st[key]} {word}")
-    where = f"on {n['workers']} worker(s) ({n['scheduler']})" if n["ran"] else "(nothing to run)"
+    where = f" on {n['workers']} worker(s) ({n['scheduler']})" if n["ran"] else ""
     return (
-        f"sweep {name}: {n['points']} points: {', '.join(parts)}; {n['ran']} run {where} in "
-        f"{n['wall_time_s']:.1f} s; results in {n['results']}"
+        f"sweep {name}: {n['points']} points: {', '.join(parts)}; {n['ran']} run{where}, "
+        f"{n['cached']} cached, in {n['wall_time_s']:.1f} s; results in {n['results']}"
     )
 
 
