@@ -22,8 +22,6 @@ SENSITIVITY_OUTPUTS = (
     "surface_velocity_foam_m_s",
     "bed_shear_stress_foam_Pa",
     "wall_load_share",
-    "discharge_rel_error",
-    "iterations",
 )
 
 

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from fricoll.core.scene import Scene
-from fricoll.post.mpl import new_figure, save
+from fricoll.post.mpl import new_figure, readable_log_ticks, save
 from fricoll.studies.sweep.analyse import groups, ok_rows
 from fricoll.studies.sweep.table import REGIMES, window
 
@@ -90,6 +90,10 @@ def rating_curve(curves: list[dict[str, Any]], scenes: dict[int, Scene], path: P
                 f"q ∝ h^{c['theory_exponent']:g}",
             )
             labelled.add(c["closure"])
+    depths = [h for c in curves for h in c["depth_m"]]
+    readable_log_ticks(ax.xaxis, min(depths), max(depths))
+    flows = [q for c in curves for q in c["discharge"] if q > 0]
+    readable_log_ticks(ax.yaxis, min(flows), max(flows))
     ax.set_xlabel(LABELS["channel.depth"])
     ax.set_ylabel(LABELS.get(col, col))
     ax.set_title("Rating curve (points: OpenFOAM runs)")
@@ -212,6 +216,8 @@ def sidewall_curve(curves: list[dict[str, Any]], path: Path) -> Path:
             label=_label(c["group"]) or "OpenFOAM",
         )
     ax.axhline(1.0, color="k", lw=1, ls="--", label="infinitely wide plane (eq 31)")
+    ratios = [r for c in curves for r in c["width_over_depth"]]
+    readable_log_ticks(ax.xaxis, min(ratios), max(ratios))
     ax.set_xlabel("width over depth W/h [-]")
     ax.set_ylabel("discharge per unit width / plane's q [-]")
     ax.set_title("Sidewall resistance")
@@ -238,7 +244,8 @@ def sensitivity_figure(
             sub[o].astype(float).to_numpy() / e["median"]
             for o, e in zip(outputs, mine, strict=True)
         ]
-        row[0].boxplot(data, vert=False, tick_labels=outputs)
+        # first output on top, as in the correlation table beside it
+        row[0].boxplot(data[::-1], vert=False, tick_labels=outputs[::-1])
         row[0].axvline(1.0, color="k", lw=0.8)
         row[0].set_xlabel("run / median of the output [-]")
         row[0].set_title(f"spread {_label(vals)}".strip())
@@ -254,7 +261,15 @@ def sensitivity_figure(
         row[1].set_yticks(range(len(outputs)), outputs, fontsize=8)
         for (r, c), v in np.ndenumerate(rho):
             if math.isfinite(v):
-                row[1].text(c, r, f"{v:+.2f}", ha="center", va="center", fontsize=8)
+                row[1].text(
+                    c,
+                    r,
+                    f"{v:+.2f}",
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                    color="white" if abs(v) > 0.6 else "black",
+                )
         row[1].set_title("Spearman rank correlation")
         fig.colorbar(im, ax=row[1])
     save(fig, path)
