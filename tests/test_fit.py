@@ -246,6 +246,24 @@ def test_section_refuses_a_profile(tmp_path: Path):
         fit(scene, data, "model.A", tmp_path / "out", check=False)
 
 
+def test_fitted_values_outside_the_steady_window_are_reported_not_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scene = fricoll.load_scene("dry-sand-chute")  # slope 34 deg, theta2 72.8 deg with A = 0.8
+    truth = scene.with_values({"model.A": 7.0, "model.C": 0.3})  # theta2 above 34 deg
+    y, u = _profile_data(truth, np.random.default_rng(8))
+    data = _csv(tmp_path / "p.csv", y_m=y, u_m_s=u)
+    out = tmp_path / "out"
+    # with the scene's C = 0.6, A = 7 puts theta2 below the slope: no valid fitted scene
+    assert main(["fit", "dry-sand-chute", str(data), "--fit", "model.A", "--out", str(out)]) == 1
+    doc = json.loads((out / "fit.json").read_text())
+    assert _within(doc["model.A"], 7.0)
+    assert doc["fitted_scene"]["valid"] is False
+    assert "theta2" in doc["fitted_scene"]["problems"][0]
+    assert doc["check"]["status"] == "skipped" and not (out / "fitted.toml").exists()
+    assert "no valid scene" in capsys.readouterr().out
+
+
 # --- bad input ---------------------------------------------------------------------------------
 
 
@@ -344,3 +362,21 @@ def test_cli_fit_with_the_openfoam_check(
     text = capsys.readouterr().out
     assert "model.A = " in text and "OpenFOAM check" in text and "not identifiable" in text
     assert math.isfinite(json.loads((out / "fit.json").read_text())["model.A"]["std"])
+
+
+@pytest.mark.openfoam
+def test_a_failed_check_is_reported_with_its_case(
+    foam: FoamEnvironment, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scene = fricoll.load_scene("glass-beads-water")
+    y, u = _profile_data(scene.with_values({"model.A": 0.8}), np.random.default_rng(22))
+    data = _csv(tmp_path / "profile.csv", y_m=y, u_m_s=u)
+    out = tmp_path / "out"
+    argv = ["fit", "glass-beads-water", str(data), "--fit", "model.A", "--out", str(out)]
+    assert main([*argv, "--timeout", "0.01"]) == 1  # the solver is stopped at once
+    doc = json.loads((out / "fit.json").read_text())
+    chk = doc["check"]
+    assert chk["status"] == "failed" and "timed out" in chk["error"]
+    assert Path(chk["case_kept"]).is_dir()
+    assert (out / "fitted.toml").is_file() and _within(doc["model.A"], 0.8)
+    assert "OpenFOAM check FAILED" in capsys.readouterr().out

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from fricoll.base.errors import FricollError
+from fricoll.base.errors import FricollError, SolverError
 from fricoll.core.scene import Scene
 from fricoll.studies.fit.data import FitData
 from fricoll.studies.fit.forward import Forward
@@ -52,6 +52,15 @@ def run_check(
     c = fitted.channel
     try:
         result = run(fitted, out, progress=False, plot=True, timeout_s=timeout_s)
+    except SolverError as exc:
+        return {
+            "status": "failed",
+            "run_folder": str(out),
+            "error": exc.cause,
+            "case_kept": str(exc.case),
+            "log": str(exc.log) if exc.log is not None else None,
+            "log_tail": exc.tail,
+        }
     except (FricollError, OSError) as exc:
         return {"status": "failed", "run_folder": str(out), "error": str(exc)}
     s = result.summary

@@ -134,7 +134,7 @@ def draw_residuals(
             )  # fmt: skip
         else:
             lo, hi = float(np.min(x)), float(np.max(x))
-            n = 40 if getattr(model, "cheap", True) else 12
+            n = 40 if getattr(model, "cheap", True) else 8
             hh = np.linspace(lo, hi, n) if hi > lo else np.array([lo])
             ax.plot(hh, model.curve(values, slope, hh), "-", color=color, lw=1, label=f"fit, {tag}")
             ax.errorbar(
@@ -207,6 +207,8 @@ def summary_lines(doc: dict[str, Any]) -> list[str]:
         )
     elif chk.get("status") == "failed":
         lines.append(f"  OpenFOAM check FAILED ({chk['run_folder']}): {chk['error']}")
+        if chk.get("case_kept"):
+            lines.append(f"    case kept at {chk['case_kept']} (log {chk['log']})")
     elif chk.get("status") == "skipped":
         lines.append(f"  OpenFOAM check skipped: {chk['reason']}")
     fs = doc.get("fitted_scene", {})
