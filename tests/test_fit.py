@@ -239,6 +239,46 @@ def test_section_discharges_fit_on_the_in_process_solver(tmp_path: Path):
     assert "section solver" in doc["forward_model"]
 
 
+def test_viscous_forward_model_gives_back_A_where_the_analytic_one_is_biased(tmp_path: Path):
+    """Data from the column with the fluid's viscous stress (what OpenFOAM solves): the viscous
+    forward model returns A, eq (30)-(31) alone is off by the fluid's share of the stress."""
+    from fricoll.solvers.direct import viscous_reference
+
+    scene = fricoll.load_scene("glass-beads-water")
+    truth = scene.with_values({"model.A": 0.8})
+    depths = np.array([0.03, 0.06, 0.1, 0.15])
+    q = [viscous_reference(truth.with_values({"channel.depth": h})).discharge for h in depths]
+    q = np.array(q) * (1 + 1e-9 * np.cos(np.arange(depths.size)))  # a residual to estimate
+    data = _csv(tmp_path / "q.csv", depth_m=depths, discharge_m2_s=q)
+    viscous = fit(scene, data, "model.A", tmp_path / "v", check=False, forward="viscous")
+    analytic = fit(scene, data, "model.A", tmp_path / "a", check=False)
+    assert viscous["model.A"]["value"] == pytest.approx(0.8, rel=1e-6)
+    assert "viscous" in viscous["forward_model"]
+    bias = analytic["model.A"]["value"] / 0.8 - 1
+    assert -5e-3 < bias < -1e-4  # the fluid carries part of the stress: a smaller A fits
+    with pytest.raises(ValueError, match="--forward viscous: allowed only"):
+        fit(fricoll.load_scene("flume-rough-walls"), data, "model.A", tmp_path / "s",
+            check=False, forward="viscous")  # fmt: skip
+
+
+def test_a_constant_the_noise_hides_is_not_returned_as_a_number(tmp_path: Path):
+    """A yield stress far below what the noise can resolve: its relative std is huge."""
+    scene = fricoll.load_scene("glass-beads-water").with_values(
+        {"model.closure": "bingham", "model.viscosity": 2.0, "model.yield_stress": 1.0}
+    )
+    h = scene.channel.depth
+    y = np.linspace(0.02, 0.9, 20) * h
+    u = viscoplastic_flow(scene.with_values({"model.yield_stress": 1e-3})).velocity(y)
+    u = u + np.random.default_rng(6).normal(0.0, 0.05 * float(u.max()), y.size)
+    doc = fit(scene, _csv(tmp_path / "b.csv", y_m=y, u_m_s=u), "model.viscosity,model.yield_stress",
+              tmp_path / "b", check=False)  # fmt: skip
+    ty = doc["model.yield_stress"]
+    assert ty["identifiable"] is False and ty["value"] is None and ty["std"] is None
+    assert "relative std" in ty["reason"] or "bound" in ty["reason"]
+    assert doc["model.viscosity"]["identifiable"] is True
+    assert _within(doc["model.viscosity"], 2.0)
+
+
 def test_section_refuses_a_profile(tmp_path: Path):
     scene = fricoll.load_scene("flume-rough-walls")
     data = _csv(tmp_path / "p.csv", y_m=[0.01, 0.02, 0.03], u_m_s=[0.1, 0.2, 0.3])
@@ -362,6 +402,23 @@ def test_cli_fit_with_the_openfoam_check(
     text = capsys.readouterr().out
     assert "model.A = " in text and "OpenFOAM check" in text and "not identifiable" in text
     assert math.isfinite(json.loads((out / "fit.json").read_text())["model.A"]["std"])
+
+
+@pytest.mark.openfoam
+def test_viscous_fit_matches_its_openfoam_check(foam: FoamEnvironment, tmp_path: Path) -> None:
+    """The flume series shipped in docs/data, fitted on the column with the fluid's stress: the
+    OpenFOAM run of the fitted scene gives the fitted model's mean velocity."""
+    data = Path(__file__).parents[1] / "docs" / "data" / "fit-flume-series.csv"
+    out = tmp_path / "out"
+    keys = "model.A,model.friction_coefficient"
+    argv = ["fit", "glass-beads-water", str(data), "--fit", keys, "--out", str(out)]
+    assert main([*argv, "--forward", "viscous"]) == 0
+    doc = json.loads((out / "fit.json").read_text())
+    assert _within(doc["model.A"], 0.8) and _within(doc["model.friction_coefficient"], 0.5)
+    assert doc["check"]["quantity"] == "mean_velocity_m_s"
+    # the column's discretisation (640 cells) against the continuous law: docs/benchmarks.md
+    assert abs(doc["check"]["foam_vs_fitted_model_rel_error"]) < 1e-4
+    assert doc["check"]["vs_data"]["rows"] == 1  # the scene's own slope and depth
 
 
 @pytest.mark.openfoam

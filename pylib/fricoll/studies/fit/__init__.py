@@ -14,7 +14,7 @@ import json
 import sys
 from pathlib import Path
 
-from fricoll.studies.fit.forward import SECTION_CELLS
+from fricoll.studies.fit.forward import FORWARD_MODELS, SECTION_CELLS
 from fricoll.studies.fit.lsq import MAX_REL_STD, NOISE_MODELS
 
 
@@ -37,6 +37,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
         max_rel_std=args.max_rel_std,
         section_cells=args.section_cells,
         timeout_s=args.timeout,
+        forward=args.forward,
     )
     if args.json:
         print(json.dumps(doc, indent=2))
@@ -86,6 +87,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="R",
         help=f"a constant whose std/value exceeds R is reported as not pinned (default "
         f"{MAX_REL_STD:g})",
+    )
+    p.add_argument(
+        "--forward",
+        choices=FORWARD_MODELS,
+        default="analytic",
+        help="the infinitely wide channel: the analytic steady state (default, eqs 30-31) or "
+        "the in-process column with the fluid's viscous stress, as OpenFOAM solves it",
     )
     p.add_argument(
         "--section-cells",

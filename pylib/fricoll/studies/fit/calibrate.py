@@ -74,6 +74,7 @@ def fit(
     max_rel_std: float = MAX_REL_STD,
     section_cells: int = SECTION_CELLS,
     timeout_s: float | None = None,
+    forward: str = "analytic",
 ) -> dict[str, Any]:
     """Fit ``keys`` of ``scene`` to ``data_path``; write DIR ``out``; return fit.json's dict.
 
@@ -83,7 +84,7 @@ def fit(
     key_list = parse_keys(keys) if isinstance(keys, str) else list(keys)
     data = read_data(data_path, scene)
     fit_keys = resolve_keys(scene, key_list, data)
-    model = forward_model(scene, data, section_cells)
+    model = forward_model(scene, data, section_cells, forward)
     outcome = fit_constants(
         model,
         data,

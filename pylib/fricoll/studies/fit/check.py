@@ -11,7 +11,7 @@ import numpy as np
 from fricoll.base.errors import FricollError, SolverError
 from fricoll.core.scene import Scene
 from fricoll.studies.fit.data import FitData
-from fricoll.studies.fit.forward import Forward
+from fricoll.studies.fit.forward import ColumnModel, Forward
 from fricoll.studies.fit.lsq import FitOutcome
 
 
@@ -66,11 +66,13 @@ def run_check(
     s = result.summary
     depth_column = data.column if data.kind != "profile" else "discharge_m2_s"
     foam = _foam_quantity(s, depth_column, c.depth)
-    model_value = (
-        float(model.curve(values, c.slope, np.array([c.depth]))[0])
-        if (data.kind != "profile")
-        else float(_column_discharge(fitted))
-    )
+    if isinstance(model, ColumnModel):  # the fitted scene's own flow, by the fit's model
+        flow = model.steady(fitted)
+        model_value = float(
+            flow.mean_velocity if depth_column == "mean_velocity_m_s" else flow.discharge
+        )
+    else:
+        model_value = float(model.curve(values, c.slope, np.array([c.depth]))[0])
     check: dict[str, Any] = {
         "status": "ok",
         "run_folder": str(out),
@@ -118,9 +120,3 @@ def run_check(
             ],
         }
     return check
-
-
-def _column_discharge(scene: Scene) -> float:
-    from fricoll.studies.fit.forward import steady_flow
-
-    return float(steady_flow(scene).discharge)

@@ -28,7 +28,10 @@ from fricoll.studies.fit.data import FitData
 
 #: default mesh of the section forward model: cells across the half width and across the depth
 #: (the in-process solver runs on twice as many each way; docs/calibration.md has its error)
-SECTION_CELLS = 12
+SECTION_CELLS = 16
+
+#: forward models of the infinitely wide channel (``--forward``)
+FORWARD_MODELS = ("analytic", "viscous")
 
 
 def trial_scene(scene: Scene, values: dict[str, float]) -> Scene:
@@ -112,6 +115,10 @@ class ColumnModel:
         self.data = data
         self.groups = _groups(data)
 
+    def steady(self, scene: Scene) -> Any:
+        """The steady flow of ``scene`` (``velocity(y)``, ``discharge``, ``mean_velocity``)."""
+        return steady_flow(scene)
+
     def _value(self, flow: Any, rows: np.ndarray) -> FloatArray:
         d = self.data
         if d.kind == "profile":
@@ -124,7 +131,7 @@ class ColumnModel:
         sc = trial_scene(self.scene, values)
         out = np.empty(self.data.n)
         for slope, depth, rows in self.groups:
-            out[rows] = self._value(steady_flow(at_condition(sc, slope, depth)), rows)
+            out[rows] = self._value(self.steady(at_condition(sc, slope, depth)), rows)
         return out
 
     def curve(
@@ -133,13 +140,48 @@ class ColumnModel:
         sc = trial_scene(self.scene, values)
         d = self.data
         if d.kind == "profile":
-            flow = steady_flow(at_condition(sc, slope_deg, depth_m))
+            flow = self.steady(at_condition(sc, slope_deg, depth_m))
             return np.asarray(flow.velocity(x), dtype=float)
         out = []
         for h in x:
-            f = steady_flow(at_condition(sc, slope_deg, float(h)))
+            f = self.steady(at_condition(sc, slope_deg, float(h)))
             out.append(f.mean_velocity if d.kind == "mean_velocity" else f.discharge)
         return np.asarray(out, dtype=float)
+
+
+class ViscousColumnModel(ColumnModel):
+    """The infinitely wide channel with the interstitial fluid's viscous stress kept, as the
+    OpenFOAM case has it: :func:`fricoll.solvers.direct.viscous_reference`, the continuous
+    solution of the coded source's local law by quadrature (about 12 ms a condition)."""
+
+    description = (
+        "in-process column with the fluid's viscous stress (solvers/direct.py viscous_reference)"
+    )
+    cheap = False  #: milliseconds an evaluation: forward differences in the least squares
+
+    def steady(self, scene: Scene) -> Any:
+        from fricoll.solvers.direct import viscous_reference
+
+        return _MeanVelocity(viscous_reference(scene), scene.channel.depth)
+
+
+@dataclasses.dataclass(frozen=True)
+class _MeanVelocity:
+    """Adds ``mean_velocity`` = q/h to a flow that has ``velocity`` and ``discharge``."""
+
+    flow: Any
+    h: float
+
+    def velocity(self, y: FloatArray) -> FloatArray:
+        return np.asarray(self.flow.velocity(y), dtype=float)
+
+    @property
+    def discharge(self) -> float:
+        return float(self.flow.discharge)
+
+    @property
+    def mean_velocity(self) -> float:
+        return self.discharge / self.h
 
 
 class SectionModel:
@@ -234,11 +276,29 @@ class SectionModel:
         return np.array([self._measure(at_condition(sc, slope_deg, float(h)))[col] for h in x])
 
 
-def forward_model(scene: Scene, data: FitData, section_cells: int = SECTION_CELLS) -> Forward:
-    """The forward model for ``scene``'s geometry (checks the data's conditions first)."""
+def forward_model(
+    scene: Scene,
+    data: FitData,
+    section_cells: int = SECTION_CELLS,
+    forward: str = "analytic",
+) -> Forward:
+    """The forward model for ``scene``'s geometry (checks the data's conditions first).
+
+    ``forward`` (the infinitely wide channel): "analytic" (:class:`ColumnModel`) or "viscous"
+    (:class:`ViscousColumnModel`); a cross-section always uses :class:`SectionModel`, which
+    keeps the fluid's viscous stress as the OpenFOAM case does.
+    """
+    if forward not in FORWARD_MODELS:
+        raise ValueError(f"--forward {forward!r}: allowed {', '.join(FORWARD_MODELS)}")
     check_conditions(scene, data)
     if scene.channel.is_section:
+        if forward != "analytic":
+            raise ValueError(
+                f"--forward {forward}: allowed only for the infinitely wide channel; the "
+                f"cross-section {scene.name} is fitted on the in-process section solver, which "
+                "already keeps the fluid's viscous stress"
+            )
         return SectionModel(scene, data, section_cells)
     if data.column == "discharge_m3_s":
         raise ValueError(f"{data.source}: discharge_m3_s needs a cross-section scene")
-    return ColumnModel(scene, data)
+    return ViscousColumnModel(scene, data) if forward == "viscous" else ColumnModel(scene, data)

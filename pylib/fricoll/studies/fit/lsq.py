@@ -227,23 +227,25 @@ def fit_constants(
         if not bad:
             break
         for k in active:
-            if k in dropped:
-                hold(k, _reason(k, dropped[k][0], dropped[k][1], reasons))
-            elif k in on_bound:
-                fk = by_key[k]
+            fk = by_key[k]
+            if k in on_bound:
+                side = "lower" if x_best[k] < math.sqrt(fk.lower * fk.upper) else "upper"
                 hold(
                     k,
-                    f"the best fit lies on a bound of its range ({fk.lower:.6g}, {fk.upper:.6g}) "
-                    f"{fk.unit} ({fk.why_bounds}): the data push it out of what the closure "
-                    "allows, so no value within the range is pinned",
+                    f"the best fit lies on the {side} bound of its range ({fk.lower:.6g}, "
+                    f"{fk.upper:.6g}) {fk.unit} ({fk.why_bounds}): the data push it to the edge "
+                    "of what the closure allows, where no value is pinned",
                 )
             elif k in loose:
                 i = active.index(k)
                 hold(
                     k,
-                    f"relative std {std_x[i]:.3g} > {max_rel_std:g} (--max-rel-std): the data "
-                    "do not pin its value",
+                    f"relative std {std_x[i]:.3g} > {max_rel_std:g} (--max-rel-std) at the best "
+                    f"fit {x_best[k]:.4g} {fk.unit}: the data do not pin its value",
                 )
+            elif k in dropped:
+                why = _reason(k, dropped[k][0], dropped[k][1], reasons)
+                hold(k, f"at the best fit {x_best[k]:.4g} {fk.unit}: {why}")
         active = [k for k in kept if k not in bad]
     else:  # pragma: no cover - each round removes at least one key
         raise RuntimeError("the identifiability loop did not settle")

@@ -202,7 +202,7 @@ def summary_lines(doc: dict[str, Any]) -> list[str]:
     if chk.get("status") == "ok":
         lines.append(
             f"  OpenFOAM check: {chk['quantity']} {chk['foam']:.6g}, fitted model "
-            f"{chk['fitted_model']:.6g} ({100 * chk['foam_vs_fitted_model_rel_error']:+.3f} %)"
+            f"{chk['fitted_model']:.6g} ({100 * chk['foam_vs_fitted_model_rel_error']:+.4f} %)"
             f" in {chk['run_folder']}"
         )
     elif chk.get("status") == "failed":
