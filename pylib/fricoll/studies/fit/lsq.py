@@ -71,6 +71,7 @@ class FitOutcome:
     covariance: FloatArray  #: of the fitted values (linear), in the order of ``fitted``
     correlation: FloatArray
     singular_values: list[float]  #: of the normalised relative-sensitivity Jacobian at the end
+    start_singular_values: list[float]  #: of S/sqrt(n) at the start, all requested keys
     chi2: float  #: sum (residual/sigma)^2
     dof: int
     evaluations: int
@@ -174,6 +175,7 @@ def fit_constants(
     for j, k in enumerate(keys):
         results[k].sensitivity_rms = float(np.linalg.norm(S0[:, j]) / math.sqrt(data.n))
     active, dropped = split_identifiable(S0, keys)
+    sv0 = [float(v) for v in np.linalg.svd(S0 / math.sqrt(data.n), compute_uv=False)]
     for k, (how, partners) in dropped.items():
         hold(k, _reason(k, how, partners, reasons))
 
@@ -285,6 +287,7 @@ def fit_constants(
         covariance=cov,
         correlation=corr,
         singular_values=[float(v) for v in sv],
+        start_singular_values=sv0,
         chi2=float(np.sum((resid / used_sigma) ** 2)),
         dof=int(dof),
         evaluations=model.calls,

@@ -10,7 +10,7 @@ import numpy as np
 
 from fricoll.core.scene import Scene
 from fricoll.studies.fit.data import FitData
-from fricoll.studies.fit.forward import Forward
+from fricoll.studies.fit.forward import Forward, SectionModel
 from fricoll.studies.fit.lsq import FitOutcome
 
 _LABEL = {
@@ -90,6 +90,12 @@ def fit_json(
             "covariance": {"keys": keys, "matrix": outcome.covariance.tolist()},
             "correlation": {"keys": keys, "matrix": outcome.correlation.tolist()},
             "sensitivity_singular_values": outcome.singular_values,
+            "sensitivity_at_start": {
+                "keys": [r.key for r in outcome.keys],
+                "singular_values": outcome.start_singular_values,
+                "note": "of S/sqrt(n), S the relative-sensitivity Jacobian at the scene's values:"
+                " a near-zero value is a combination of the keys the data do not see",
+            },
             "residual_rms": rms,
             "residual_rms_relative": rms / float(np.sqrt(np.mean(data.value**2))),
             "fit_time_s": outcome.wall_time_s,
@@ -134,9 +140,11 @@ def draw_residuals(
             )  # fmt: skip
         else:
             lo, hi = float(np.min(x)), float(np.max(x))
-            n = 40 if getattr(model, "cheap", True) else 8
-            hh = np.linspace(lo, hi, n) if hi > lo else np.array([lo])
-            ax.plot(hh, model.curve(values, slope, hh), "-", color=color, lw=1, label=f"fit, {tag}")
+            # a section's model solves (and meshes) once a depth: drawn at the data's depths
+            at_data = isinstance(model, SectionModel)
+            hh = np.unique(x) if at_data or hi <= lo else np.linspace(lo, hi, 40)
+            fit_label = f"fit, {tag}" + (" (at the data's depths)" if at_data else "")
+            ax.plot(hh, model.curve(values, slope, hh), "-", color=color, lw=1, label=fit_label)
             ax.errorbar(
                 x, data.value[rows], yerr=err, fmt="o", ms=3, mfc="none", color=color,
                 elinewidth=0.6, label=f"data, {tag}",
