@@ -294,6 +294,8 @@ def test_fitted_values_outside_the_steady_window_are_reported_not_written(
     y, u = _profile_data(truth, np.random.default_rng(8))
     data = _csv(tmp_path / "p.csv", y_m=y, u_m_s=u)
     out = tmp_path / "out"
+    out.mkdir()
+    (out / "fitted.toml").write_text("# an earlier fit's\n")
     # with the scene's C = 0.6, A = 7 puts theta2 below the slope: no valid fitted scene
     assert main(["fit", "dry-sand-chute", str(data), "--fit", "model.A", "--out", str(out)]) == 1
     doc = json.loads((out / "fit.json").read_text())
@@ -357,6 +359,22 @@ def test_bad_keys_say_what_is_allowed(tmp_path: Path, keys: str, match: str) -> 
     data = _csv(tmp_path / "p.csv", y_m=[0.01, 0.02, 0.03], u_m_s=[0.01, 0.02, 0.03])
     with pytest.raises(ValueError, match=match):
         fit(scene, data, keys, tmp_path / "out", check=False)
+
+
+def test_friction_angle_is_refused_when_the_scene_sets_k(tmp_path: Path) -> None:
+    scene = fricoll.load_scene("glass-beads-water").with_values({"model.friction_coefficient": 0.5})
+    data = _csv(tmp_path / "p.csv", y_m=[0.01, 0.02, 0.03], u_m_s=[0.01, 0.02, 0.03])
+    with pytest.raises(ValueError, match=r"does not enter k; allowed model\.friction_coefficient"):
+        fit(scene, data, "material.friction_angle", tmp_path / "out", check=False)
+
+
+def test_a_spreadsheet_byte_order_mark_and_comments_are_read(tmp_path: Path) -> None:
+    scene = fricoll.load_scene("glass-beads-water")
+    path = tmp_path / "excel.csv"
+    path.write_bytes(b"\xef\xbb\xbf# from a flume\ny_m,u_m_s,note\n0.01,0.1,a\n0.02,0.2,b\n")
+    data = read_data(path, scene)
+    assert data.kind == "profile" and data.n == 2 and data.ignored_columns == ("note",)
+    assert data.sigma is None and list(data.slope_deg) == [25.0, 25.0]
 
 
 def test_cli_bad_key_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

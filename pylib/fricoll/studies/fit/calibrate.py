@@ -101,6 +101,7 @@ def fit(
         fitted = scene.with_values({**outcome.fitted, "name": _fitted_name(scene.name)})
     except SceneError as exc:
         extra["fitted_scene"] = {"valid": False, "problems": exc.problems}
+        (out / "fitted.toml").unlink(missing_ok=True)  # an earlier fit's: not this one's
     if fitted is not None:
         path = out / "fitted.toml"
         path.write_text(scene_to_toml(fitted), encoding="utf-8")

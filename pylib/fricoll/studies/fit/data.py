@@ -84,7 +84,7 @@ def read_data(path: str | Path, scene: Scene) -> FitData:
         raise ValueError(f"{src}: no such data file (a CSV with a header line)")
     if p.stat().st_size > MAX_DATA_BYTES:
         raise ValueError(f"{src}: larger than {MAX_DATA_BYTES >> 20} MiB: not a measurement table")
-    text = p.read_text(encoding="utf-8", errors="replace")
+    text = p.read_text(encoding="utf-8-sig", errors="replace")  # -sig: a spreadsheet's BOM
     lines = [(i, ln) for i, ln in enumerate(text.splitlines(), 1) if ln.strip()]
     lines = [(i, ln) for i, ln in lines if not ln.lstrip().startswith("#")]
     if not lines:
