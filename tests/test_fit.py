@@ -279,6 +279,30 @@ def test_a_constant_the_noise_hides_is_not_returned_as_a_number(tmp_path: Path):
     assert _within(doc["model.viscosity"], 2.0)
 
 
+def test_slopes_too_close_for_the_noise_leave_k_unpinned(tmp_path: Path):
+    """Three slopes 1 deg apart at 5 % noise: k's relative std is far above 0.5."""
+    scene = fricoll.load_scene("glass-beads-water")
+    truth = scene.with_values({"model.A": 0.8, "model.friction_coefficient": 0.5})
+    rows = [
+        (s, h, channel_flow(truth.with_values({"channel.slope": s, "channel.depth": h})))
+        for s in (24.0, 25.0, 26.0)
+        for h in (0.02, 0.05, 0.1)
+    ]
+    v = np.array([f.mean_velocity for _, _, f in rows])
+    v = v * (1 + 0.05 * np.random.default_rng(3).normal(size=v.size))
+    data = _csv(tmp_path / "d.csv", slope_deg=[r[0] for r in rows], depth_m=[r[1] for r in rows],
+                mean_velocity_m_s=v)  # fmt: skip
+    doc = fit(scene, data, "model.A,model.friction_coefficient", tmp_path / "o", check=False,
+              noise="relative")  # fmt: skip
+    k = doc["model.friction_coefficient"]
+    assert k["identifiable"] is False and k["value"] is None
+    assert "relative std" in k["reason"] and "--max-rel-std" in k["reason"]
+    assert doc["model.A"]["identifiable"] is True
+    assert doc["model.A"]["conditional_on"] == {"model.friction_coefficient": k["held_at"]}
+    # the singular values at the start are both well above zero: it is the noise, not the model
+    assert min(doc["sensitivity_at_start"]["singular_values"]) > 1e-3
+
+
 def test_section_refuses_a_profile(tmp_path: Path):
     scene = fricoll.load_scene("flume-rough-walls")
     data = _csv(tmp_path / "p.csv", y_m=[0.01, 0.02, 0.03], u_m_s=[0.1, 0.2, 0.3])

@@ -17,8 +17,9 @@ noise:
   below :data:`DEGENERATE` to those of the keys kept so far only repeats their effect (A and k
   at one slope both act through V): it is held at the scene's value and the earlier keys are
   fitted conditional on it;
-* after the fit, a relative std above ``max_rel_std`` (default :data:`MAX_REL_STD`), or a value
-  on a bound of its range: the data do not pin it; it is held and the rest fitted again.
+* after the fit, the same checks at the best fit, then a value on a bound of its range or,
+  one key at a time (the loosest first), a relative std above ``max_rel_std`` (default
+  :data:`MAX_REL_STD`): the data do not pin it; it is held and the rest fitted again.
 """
 
 from __future__ import annotations
@@ -225,17 +226,22 @@ def fit_constants(
         cov_x = _inverse(J.T @ J) * s2
         std_x = np.sqrt(np.abs(np.diag(cov_x)))
         loose = [k for k, sx in zip(active, std_x, strict=True) if not sx <= max_rel_std]
+        if loose and not (dropped or on_bound):  # hold the loosest only: the rest may tighten
+            loose = [active[int(np.argmax(np.where(np.isfinite(std_x), std_x, np.inf)))]]
+        elif dropped or on_bound:
+            loose = []  # judged again once those are held
         bad = set(dropped) | set(on_bound) | set(loose)
         if not bad:
             break
         for k in active:
             fk = by_key[k]
+            unit = "" if fk.unit == "-" else f" {fk.unit}"
             if k in on_bound:
                 side = "lower" if x_best[k] < math.sqrt(fk.lower * fk.upper) else "upper"
                 hold(
                     k,
                     f"the best fit lies on the {side} bound of its range ({fk.lower:.6g}, "
-                    f"{fk.upper:.6g}) {fk.unit} ({fk.why_bounds}): the data push it to the edge "
+                    f"{fk.upper:.6g}){unit} ({fk.why_bounds}): the data push it to the edge "
                     "of what the closure allows, where no value is pinned",
                 )
             elif k in loose:
@@ -243,11 +249,11 @@ def fit_constants(
                 hold(
                     k,
                     f"relative std {std_x[i]:.3g} > {max_rel_std:g} (--max-rel-std) at the best "
-                    f"fit {x_best[k]:.4g} {fk.unit}: the data do not pin its value",
+                    f"fit {x_best[k]:.4g}{unit}: the data do not pin its value",
                 )
             elif k in dropped:
                 why = _reason(k, dropped[k][0], dropped[k][1], reasons)
-                hold(k, f"at the best fit {x_best[k]:.4g} {fk.unit}: {why}")
+                hold(k, f"at the best fit {x_best[k]:.4g}{unit}: {why}")
         active = [k for k in kept if k not in bad]
     else:  # pragma: no cover - each round removes at least one key
         raise RuntimeError("the identifiability loop did not settle")
