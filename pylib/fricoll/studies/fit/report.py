@@ -172,11 +172,13 @@ def draw_residuals(
         if r.value is not None and r.std is not None
     )
     held = ", ".join(f"{k} held at {v:.4g}" for k, v in outcome.held.items())
-    fig.suptitle(f"{scene.name}: {fitted or 'nothing fitted'}", fontsize=10)
-    ax.set_title("data and the fitted model", fontsize=9)
-    ax2.set_title(
-        "residuals (error bars: the sigma used)" + (f"; {held}" if held else ""), fontsize=8
+    fig.suptitle(
+        f"{scene.name}: {fitted or 'nothing fitted'}"
+        + (f"\n{held} (not identifiable)" if held else ""),
+        fontsize=10,
     )
+    ax.set_title("data and the fitted model", fontsize=9)
+    ax2.set_title("residuals (error bars: the sigma used)", fontsize=9)
     for a in (ax, ax2):
         a.grid(alpha=0.3)
         a.legend(fontsize=7)
