@@ -110,7 +110,7 @@ def regime_map(df: Any, base: Scene, varied: list[str], path: Path) -> Path:
         "channel.depth",
     )
     closures = [c for c in dict.fromkeys(df["model.closure"]) if c in REGIMES]
-    fig = new_figure(5.2 * max(1, len(closures)), 4.6)
+    fig = new_figure(5.2 * max(1, len(closures)), 5.4)
     axes = fig.subplots(1, max(1, len(closures)), squeeze=False)[0]
     speeds = _mean_velocity(df)
     finite = speeds[np.isfinite(speeds)]
@@ -170,7 +170,7 @@ def regime_map(df: Any, base: Scene, varied: list[str], path: Path) -> Path:
         ax.set_xlabel(LABELS.get(x_key, x_key))
         ax.set_ylabel(LABELS["channel.slope"])
         ax.set_title(f"{closure}: θ1 (solid), θ2 (dashed)")
-        ax.legend(fontsize=7, loc="best", framealpha=0.8)
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     if mappable is not None:
         fig.colorbar(mappable, ax=list(axes), label="mean velocity q/h [m/s]")
     save(fig, path)
