@@ -28,6 +28,7 @@ from fricoll.core.scene import (
     Material,
     Mesh,
     Model,
+    Scenario,
     Scene,
     Solver,
     parse_scene,
@@ -44,7 +45,7 @@ BASES["bingham-film"] = {
     "name": "bingham-film",
     "model": {"closure": "bingham", "viscosity": 1.0, "yield_stress": 50.0},
 }
-_CLASSES = (Material, Model, Channel, BoundaryLayer, Mesh, Solver)
+_CLASSES = (Material, Model, Channel, BoundaryLayer, Mesh, Solver, Scenario)
 #: (table or None for the top level, key): every key of every table, the name, the tables
 KEYS: list[tuple[str | None, str]] = [
     (None, "name"),

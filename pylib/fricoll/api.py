@@ -143,9 +143,13 @@ def _meshio_cells(grid: Any) -> list[tuple[str, Any]]:
     """pyvista cell blocks as (meshio cell type, connectivity)."""
     import pyvista as pv
 
-    names = {pv.CellType.HEXAHEDRON: "hexahedron", pv.CellType.WEDGE: "wedge",
-             pv.CellType.TETRA: "tetra", pv.CellType.PYRAMID: "pyramid",
-             pv.CellType.POLYHEDRON: "polyhedron"}  # fmt: skip
+    names = {
+        pv.CellType.HEXAHEDRON: "hexahedron",
+        pv.CellType.WEDGE: "wedge",
+        pv.CellType.TETRA: "tetra",
+        pv.CellType.PYRAMID: "pyramid",
+        pv.CellType.POLYHEDRON: "polyhedron",
+    }
     blocks = []
     for ctype, conn in grid.cells_dict.items():
         if ctype not in names:
@@ -180,6 +184,18 @@ def run(
 
     t_start = time.perf_counter()
     sc = _scene.default_scene() if scene is None else load_scene(scene)
+    if sc.scenario.active:
+        return _run_scenario(
+            sc,
+            out,
+            progress=progress,
+            plot=plot,
+            timeout_s=timeout_s,
+            owner=owner,
+            env=env,
+            notify=notify,
+            parallel=parallel,
+        )
     _scene.check_runnable(sc)  # e.g. a fluid so viscous that eq (31) says nothing: no run
     if not (isinstance(parallel, int) and 1 <= parallel <= 1024):
         raise ValueError(f"parallel = {parallel!r}: allowed an integer in [1, 1024] (processes)")
@@ -207,14 +223,35 @@ def run(
         try:
             if sc.channel.is_section:
                 summary = _run_section(
-                    sc, case, env, results, out_path, copy, collect, progress, plot, vtk,
-                    timeout_s, notify, parallel,
-                )  # fmt: skip
+                    sc,
+                    case,
+                    env,
+                    results,
+                    out_path,
+                    copy,
+                    collect,
+                    progress,
+                    plot,
+                    vtk,
+                    timeout_s,
+                    notify,
+                    parallel,
+                )
             else:
                 summary = _run_column(
-                    sc, case, env, results, out_path, copy, collect, progress, plot, vtk,
-                    timeout_s, notify,
-                )  # fmt: skip
+                    sc,
+                    case,
+                    env,
+                    results,
+                    out_path,
+                    copy,
+                    collect,
+                    progress,
+                    plot,
+                    vtk,
+                    timeout_s,
+                    notify,
+                )
             t = summary.pop("_outputs_t")
             summary["timings_s"]["outputs_s"] = time.perf_counter() - t
             summary["wall_time_s"] = time.perf_counter() - t_start
@@ -231,6 +268,16 @@ def run(
             if not in_place:
                 env.discard(case)
     return Result(summary, out_path, out_path / "case", sc)
+
+
+def _run_scenario(sc: Scene, out: str | Path | None, **options: Any) -> Result:
+    """A ``[scenario]`` scene: the transient free-surface case (interFoam)."""
+    from fricoll.base.errors import FricollError
+
+    raise FricollError(
+        f"{sc.source}: [scenario] kind = {sc.scenario.kind!r}: the interFoam scenarios are not "
+        "in this version of fricoll yet (issue 8); remove [scenario] for the steady run"
+    )
 
 
 def _summary_in_out(summary: dict[str, Any], out_path: Path, copy: Path) -> dict[str, Any]:

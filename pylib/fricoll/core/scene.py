@@ -26,6 +26,7 @@ import numpy as np
 
 from fricoll.base.errors import SceneError
 from fricoll.core import theory as th
+from fricoll.core.scenario_scene import SCENARIO_KINDS
 
 GRAVITY = 9.81  # m/s^2
 RANDOM_CLOSE_PACKING = 0.635  # phi_m for monodisperse spheres (paper, section I)
@@ -177,6 +178,28 @@ class Solver:
 
 
 @dataclass(frozen=True)
+class Scenario:
+    """A transient free-surface scenario (interFoam) instead of a steady run; ``kind`` None
+    (no ``[scenario]`` table) is a steady run (:mod:`fricoll.core.scenario_scene`)."""
+
+    kind: str | None = None  #: uniform | collapse
+    end_time: float | None = None  #: simulated time [s]
+    max_courant: float | None = None  #: interFoam maxCo and maxAlphaCo [-]
+    write_interval: float | None = None  #: simulated time between written fields [s]
+    pressure_floor: float | None = None  #: floor of the effective normal stress [Pa]
+    air_height: float | None = None  #: uniform: air above the suspension [m]
+    cells_depth: int | None = None  #: uniform: cells across the suspension's depth
+    column_length: float | None = None  #: collapse: L0 [m]
+    column_height: float | None = None  #: collapse: H0 [m]
+    domain_length: float | None = None  #: collapse: bed length from the wall [m]
+    cell_size: float | None = None  #: collapse: square cells of this side [m]
+
+    @property
+    def active(self) -> bool:
+        return self.kind is not None
+
+
+@dataclass(frozen=True)
 class Scene:
     """A validated scene. ``defaults_used`` maps each defaulted key to its value."""
 
@@ -187,6 +210,7 @@ class Scene:
     boundary_layer: BoundaryLayer = field(default_factory=BoundaryLayer)
     mesh: Mesh = field(default_factory=Mesh)
     solver: Solver = field(default_factory=Solver)
+    scenario: Scenario = field(default_factory=Scenario)
     source: str = "<dict>"
     warnings: tuple[str, ...] = ()
     defaults_used: tuple[tuple[str, Any], ...] = ()
@@ -202,6 +226,8 @@ class Scene:
         for table in TABLES:
             values = asdict(getattr(self, table))
             out[table] = {k: _as_toml(v) for k, v in values.items() if v is not None}
+        if not out["scenario"]:  # a steady run: no [scenario] table at all
+            del out["scenario"]
         return out
 
     def replace(self, **tables: dict[str, Any]) -> Scene:
@@ -252,7 +278,7 @@ def _as_toml(v: Any) -> Any:
 # (type, required, check) ; check(value, values_so_far) -> None or (allowed range, reason)
 _Check = Any
 
-TABLES = ("material", "model", "channel", "boundary_layer", "mesh", "solver")
+TABLES = ("material", "model", "channel", "boundary_layer", "mesh", "solver", "scenario")
 _CLASSES = {
     "material": Material,
     "model": Model,
@@ -260,6 +286,7 @@ _CLASSES = {
     "boundary_layer": BoundaryLayer,
     "mesh": Mesh,
     "solver": Solver,
+    "scenario": Scenario,
 }
 _REQUIRED_TABLES = ("material", "channel")
 
@@ -572,6 +599,28 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
             _between(1, 1000, "consecutive steady iterations", lo_open=False, hi_open=False),
         ),
     },
+    "scenario": {
+        "kind": (str, _choice(SCENARIO_KINDS)),
+        "end_time": (_NUM, _closed(1e-6, 1e6, "simulated time of the scenario", "s")),
+        "max_courant": (
+            _NUM,
+            _closed(0.01, 1.0, "interFoam's Courant limit; above 1 the interface smears", ""),
+        ),
+        "write_interval": (_NUM, _closed(1e-6, 1e6, "simulated time between frames", "s")),
+        "pressure_floor": (
+            _NUM,
+            _closed(1e-12, 1e6, "floor of the effective normal stress (regularisation)", "Pa"),
+        ),
+        "air_height": (_NUM, _closed(1e-6, 1e3, "air layer above the suspension", "m")),
+        "cells_depth": (
+            int,
+            _between(4, 100_000, "cells across the suspension's depth", lo_open=False),
+        ),
+        "column_length": (_NUM, _closed(1e-4, 1e3, "the column's initial length L0", "m")),
+        "column_height": (_NUM, _closed(1e-4, 1e3, "the column's initial height H0", "m")),
+        "domain_length": (_NUM, _closed(1e-4, 1e4, "bed length from the back wall", "m")),
+        "cell_size": (_NUM, _closed(1e-6, 10.0, "side of the square cells", "m")),
+    },
 }
 _REQUIRED = {
     "material": {
@@ -598,6 +647,16 @@ def _type_name(t: type) -> str:
 
 def _fmt(v: Any) -> str:
     return repr(v) if isinstance(v, str) else f"{v}"
+
+
+def _is_collapse(data: dict[str, Any]) -> bool:
+    scenario = data.get("scenario")
+    return isinstance(scenario, dict) and scenario.get("kind") == "collapse"
+
+
+def _horizontal_collapse_bed(table: str, key: str, value: Any, data: dict[str, Any]) -> bool:
+    """True for ``[channel] slope = 0`` of a collapse scenario: its bed is horizontal."""
+    return table == "channel" and key == "slope" and value == 0.0 and _is_collapse(data)
 
 
 def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
@@ -661,13 +720,18 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
             if isinstance(value, float) and not math.isfinite(value):
                 bad(full, value, "a finite number", "not a number")
                 continue
-            if check is not None and (res := check(value)) is not None:
+            if (
+                check is not None
+                and not _horizontal_collapse_bed(table, key, value, data)
+                and (res := check(value)) is not None
+            ):
                 bad(full, value, *res)
                 continue
             if typ is list:  # a surveyed section: tuples of floats (hashable, frozen)
                 value = tuple((float(z), float(y)) for z, y in cast(list[Any], value))
             got[key] = value
-        for key in sorted(_REQUIRED.get(table, set()) - raw.keys()):
+        optional = {"depth"} if _is_collapse(data) and table == "channel" else set()
+        for key in sorted(_REQUIRED.get(table, set()) - raw.keys() - optional):
             problems.append(
                 f"{source}: [{table}] {key}: missing (required, {spec[key][0].__name__})"
             )
@@ -681,11 +745,15 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
         values[table] = got
 
     if not problems:
+        from fricoll.core.scenario_scene import check_scenario, scenario_defaults
         from fricoll.core.section_scene import check_section, section_defaults
 
-        check_section(values, source, problems)
+        check_scenario(values, source, problems)
+        if not problems and not values["scenario"]:
+            check_section(values, source, problems)
         if not problems:
-            for table, key, value in section_defaults(values):
+            implied = section_defaults(values) if not values["scenario"] else []
+            for table, key, value in implied + scenario_defaults(values):
                 values[table][key] = value
                 defaults = [d for d in defaults if d[0] != f"{table}.{key}"]
                 defaults.append((f"{table}.{key}", value))
@@ -708,13 +776,16 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
         boundary_layer=BoundaryLayer(**values["boundary_layer"]),
         mesh=Mesh(**values["mesh"]),
         solver=Solver(**values["solver"]),
+        scenario=Scenario(**values["scenario"]),
         source=source,
         defaults_used=tuple(defaults),
     )
-    problems.extend(derived_problems(scene))
+    if scene.scenario.kind != "collapse":  # a collapse has no steady flow to derive
+        problems.extend(derived_problems(scene))
     if problems:
         raise SceneError(source, problems)
-    warnings.extend(_soft_warnings(scene))
+    if scene.scenario.kind != "collapse":
+        warnings.extend(_soft_warnings(scene))
     return Scene(**{**scene.__dict__, "warnings": tuple(warnings)})
 
 
@@ -786,6 +857,8 @@ def _check_physics(
     if model.closure in VISCOUS_CLOSURES:
         _check_viscous(model, chan, mat, bad)
         return
+    if values["scenario"].get("kind") == "collapse":
+        return  # a collapse spreads and stops on a horizontal bed: no steady window
     window = steady_window(mat, model, k_of(mat, model))
     lo, hi = window
     # mu(I) reaches mu_2 only as I -> infinity: its window is open at theta_2
@@ -1222,7 +1295,7 @@ def scene_to_toml(scene: Scene) -> str:
         f"# fricoll scene, every default resolved (source: {printable(scene.source)})",
         f"name = {_toml_value(d['name'])}",
     ]
-    for table in TABLES:
+    for table in (t for t in TABLES if t in d):
         lines.append("")
         lines.append(f"[{table}]")
         for key, value in d[table].items():
