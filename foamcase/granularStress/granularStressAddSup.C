@@ -46,6 +46,16 @@ const fricoll::StressLaw law(coeffs_);
 const fvMesh& mesh = mesh_;
 const volVectorField& U = eqn.psi();
 
+// Free-surface scenarios (interFoam, "normalStress pressure"): the effective
+// normal stress comes from the solved pressure, not from the overburden of
+// the uniform channel; see fricoll::addPressureBasedStress. The steady cases
+// ("normalStress overburden", the default) go on below unchanged.
+if (coeffs_.getOrDefault<word>("normalStress", "overburden") == "pressure")
+{
+    fricoll::addPressureBasedStress(law, coeffs_, mesh, eqn);
+    return;
+}
+
 const volTensorField gradU(fvc::grad(U));
 const surfaceVectorField nf(mesh.Sf()/mesh.magSf());
 const surfaceVectorField snGradU(fvc::snGrad(U));

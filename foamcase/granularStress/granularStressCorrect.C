@@ -18,6 +18,13 @@
 //    the column's bed area) is compared with the previous iteration's; after
 //    "dischargeChecks" consecutive iterations with a relative change below
 //    "dischargeTolerance" the run writes its fields and ends.
+// 0. Free-surface scenarios ("normalStress pressure", interFoam): only the
+//    report of the discharge and the suspension volume, once per time step.
+if (coeffs_.getOrDefault<word>("normalStress", "overburden") == "pressure")
+{
+    fricoll::reportScenario(coeffs_, mesh_, fld);
+    return;
+}
 vector e(coeffs_.get<vector>("flowDirection"));
 e /= mag(e);
 if (coeffs_.get<bool>("unidirectional"))

@@ -256,5 +256,210 @@ struct StressLaw
     }
 };
 
+//- The face volume fraction the granular stress is weighted by: the smaller
+//  alpha of the two cells, so that a face between the suspension and an air
+//  cell carries no granular stress (the free surface is stress-free; a linear
+//  weight there sees a vanishing shear rate, a large Coulomb viscosity and
+//  glues the first air cell to the surface: docs/model.md section 13)
+inline tmp<surfaceScalarField> minFaceFraction(const volScalarField& alpha)
+{
+    const fvMesh& mesh = alpha.mesh();
+    tmp<surfaceScalarField> talphaf(fvc::interpolate(alpha));
+    surfaceScalarField& alphaf = talphaf.ref();
+    const labelUList& own = mesh.owner();
+    const labelUList& nei = mesh.neighbour();
+    forAll(alphaf, facei)
+    {
+        alphaf[facei] = min(alpha[own[facei]], alpha[nei[facei]]);
+    }
+    forAll(alphaf.boundaryField(), patchi)
+    {
+        const fvPatchScalarField& pa = alpha.boundaryField()[patchi];
+        fvsPatchScalarField& pf = alphaf.boundaryFieldRef()[patchi];
+        if (pa.coupled())
+        {
+            pf = min(pa.patchInternalField(), pa.patchNeighbourField());
+        }
+        else
+        {
+            pf = min(pa, pa.patchInternalField());
+        }
+    }
+    alphaf = min(max(alphaf, scalar(0)), scalar(1));
+    return talphaf;
+}
+
+
+//- A cell field registered on the mesh and written with the solution
+inline volScalarField& writtenField
+(
+    const fvMesh& mesh,
+    const word& name,
+    const dimensionSet& dims
+)
+{
+    if (!mesh.foundObject<volScalarField>(name))
+    {
+        volScalarField* f = new volScalarField
+        (
+            IOobject
+            (
+                name,
+                mesh.time().timeName(),
+                mesh,
+                IOobject::NO_READ,
+                IOobject::AUTO_WRITE
+            ),
+            mesh,
+            dimensionedScalar(dims, Zero)
+        );
+        f->store();
+    }
+    return mesh.lookupObjectRef<volScalarField>(name);
+}
+
+
+//- The granular stress of a free-surface scenario ("normalStress pressure"):
+//  on each face sigma' = alpha_f (rho'/rho) max(p_f - pressureSurface,
+//  pressureFloor) from the solved pressure field "pressureField", the secant
+//  viscosity nuS of the closure at the face shear rate (the same law as the
+//  steady cases, capped at nuMax), and the stress div(rho nuS grad U)
+//  implicit, its transpose part explicit ("transposeTerm"). In interFoam's
+//  rho U equation (dimensions of a force) the dynamic viscosity rho nuS is
+//  used; in a kinematic equation nuS. "downslopeGravity" is the weight of the
+//  suspension along the bed of a periodic box, alpha rho gDown (alpha gDown
+//  kinematic): the box's gravity is the normal component only, since a tilted
+//  gravity cannot be periodic in p_rgh = p - rho g.x, and the air gets none
+//  (it would race down the slope; in the real world its weight is balanced by
+//  its own hydrostatic pressure).
+inline void addPressureBasedStress
+(
+    const StressLaw& law,
+    const dictionary& dict,
+    const fvMesh& mesh,
+    fvMatrix<vector>& eqn
+)
+{
+    const volVectorField& U = eqn.psi();
+    const bool dynamic = (eqn.dimensions()[dimensionSet::MASS] > 0.5);
+    const volScalarField& alpha =
+        mesh.lookupObject<volScalarField>(dict.get<word>("alphaField"));
+    const volScalarField& p =
+        mesh.lookupObject<volScalarField>(dict.get<word>("pressureField"));
+    const scalar pFloor = dict.get<scalar>("pressureFloor");
+    const scalar pSurface = dict.get<scalar>("pressureSurface");
+    const vector gDown(dict.get<vector>("downslopeGravity"));
+    const bool transpose = dict.get<bool>("transposeTerm");
+    if (!(pFloor >= 0))
+    {
+        FatalIOErrorInFunction(dict)
+            << "entry 'pressureFloor' = " << pFloor << " must be >= 0"
+            << exit(FatalIOError);
+    }
+
+    const volTensorField gradU(fvc::grad(U));
+    const surfaceVectorField nf(mesh.Sf()/mesh.magSf());
+    const surfaceVectorField snGradU(fvc::snGrad(U));
+    surfaceTensorField gradUf(fvc::interpolate(gradU));
+    gradUf += nf*(snGradU - (nf & gradUf));
+    const surfaceScalarField gammaDot(Foam::sqrt(2.0)*mag(symm(gradUf)));
+    const tmp<surfaceScalarField> talphaf(minFaceFraction(alpha));
+    const surfaceScalarField& alphaf = talphaf();
+    const surfaceScalarField pf(fvc::interpolate(p));
+
+    surfaceScalarField nuS
+    (
+        IOobject("nuGranularFace", mesh.time().timeName(), mesh),
+        mesh,
+        dimensionedScalar(dimViscosity, Zero)
+    );
+    surfaceScalarField sigf
+    (
+        IOobject("sigmaEffFace", mesh.time().timeName(), mesh),
+        mesh,
+        dimensionedScalar(dimPressure, Zero)
+    );
+    const scalar ratio = law.rhoB/law.rho;
+    scalar nuT = 0;
+    forAll(nuS, facei)
+    {
+        sigf[facei] = alphaf[facei]*ratio*max(pf[facei] - pSurface, pFloor);
+        law.viscosities(gammaDot[facei], sigf[facei], nuS[facei], nuT);
+    }
+    forAll(nuS.boundaryField(), patchi)
+    {
+        fvsPatchScalarField& pN = nuS.boundaryFieldRef()[patchi];
+        fvsPatchScalarField& pS = sigf.boundaryFieldRef()[patchi];
+        const fvsPatchScalarField& pG = gammaDot.boundaryField()[patchi];
+        const fvsPatchScalarField& pA = alphaf.boundaryField()[patchi];
+        const fvsPatchScalarField& pP = pf.boundaryField()[patchi];
+        forAll(pN, i)
+        {
+            pS[i] = pA[i]*ratio*max(pP[i] - pSurface, pFloor);
+            law.viscosities(pG[i], pS[i], pN[i], nuT);
+        }
+    }
+
+    const dimensionedScalar rho
+    (
+        "rho", dynamic ? dimDensity : dimless, dynamic ? law.rho : 1.0
+    );
+    const surfaceScalarField coeff(rho*nuS);
+    eqn += fvm::laplacian(coeff, U);
+    if (transpose)
+    {
+        eqn += fvc::div(mesh.Sf() & (coeff*dev2(T(gradUf))));
+    }
+    if (mag(gDown) > 0)
+    {
+        volVectorField::Internal force
+        (
+            IOobject("fricollDownslopeWeight", mesh.time().timeName(), mesh),
+            mesh,
+            dimensionedVector(rho.dimensions()*dimAcceleration, Zero)
+        );
+        force.field() = (rho.value()*alpha.primitiveField())*gDown;
+        eqn += force;
+    }
+
+    writtenField(mesh, "nuGranular", dimViscosity) = fvc::average(nuS);
+    writtenField(mesh, "sigmaEff", dimPressure) = fvc::average(sigf);
+    writtenField(mesh, "shearRate", dimless/dimTime) =
+        Foam::sqrt(2.0)*mag(symm(gradU));
+}
+
+
+//- Once per time step of a free-surface scenario: the discharge per unit
+//  width int(alpha U & e) dV / bedArea [m^2/s] and the suspension volume
+//  int(alpha) dV [m^3], printed as "fricoll: time T discharge q volume V"
+inline void reportScenario
+(
+    const dictionary& dict,
+    const fvMesh& mesh,
+    const volVectorField& U
+)
+{
+    static label lastIndex = -1;
+    const Time& runTime = mesh.time();
+    if (runTime.timeIndex() == lastIndex)
+    {
+        return;
+    }
+    lastIndex = runTime.timeIndex();
+    vector e(dict.get<vector>("flowDirection"));
+    e /= mag(e);
+    const scalar area = dict.get<scalar>("bedArea");
+    const volScalarField& alpha =
+        mesh.lookupObject<volScalarField>(dict.get<word>("alphaField"));
+    const scalarField& a = alpha.primitiveField();
+    const scalar q = gSum(a*(e & U.primitiveField())*mesh.V().field())/area;
+    const scalar vol = gSum(a*mesh.V().field());
+    OStringStream os;
+    os.precision(17);
+    os  << "fricoll: time " << runTime.value() << " discharge " << q
+        << " volume " << vol << " alpha " << gMin(a) << " " << gMax(a);
+    Info<< os.str().c_str() << nl;
+}
+
 } // End namespace fricoll
 } // End namespace Foam

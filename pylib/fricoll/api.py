@@ -184,21 +184,14 @@ def run(
 
     t_start = time.perf_counter()
     sc = _scene.default_scene() if scene is None else load_scene(scene)
-    if sc.scenario.active:
-        return _run_scenario(
-            sc,
-            out,
-            progress=progress,
-            plot=plot,
-            timeout_s=timeout_s,
-            owner=owner,
-            env=env,
-            notify=notify,
-            parallel=parallel,
-        )
     _scene.check_runnable(sc)  # e.g. a fluid so viscous that eq (31) says nothing: no run
     if not (isinstance(parallel, int) and 1 <= parallel <= 1024):
         raise ValueError(f"parallel = {parallel!r}: allowed an integer in [1, 1024] (processes)")
+    if parallel > 1 and sc.scenario.active:
+        raise ValueError(
+            f"parallel = {parallel}: allowed 1 for the uniform scenario (its periodic box is "
+            "one column of cells; decomposing it costs more than it saves)"
+        )
     if parallel > 1 and not sc.channel.is_section:
         raise ValueError(
             f"parallel = {parallel}: allowed 1 for a 1-D column (its {sc.mesh.cells} cells solve "
@@ -221,7 +214,12 @@ def run(
             return copy
 
         try:
-            if sc.channel.is_section:
+            if sc.scenario.active:
+                summary = _run_scenario(
+                    sc, case, env, results, out_path, copy, collect, progress, plot,
+                    timeout_s, notify,
+                )  # fmt: skip
+            elif sc.channel.is_section:
                 summary = _run_section(
                     sc,
                     case,
@@ -268,16 +266,6 @@ def run(
             if not in_place:
                 env.discard(case)
     return Result(summary, out_path, out_path / "case", sc)
-
-
-def _run_scenario(sc: Scene, out: str | Path | None, **options: Any) -> Result:
-    """A ``[scenario]`` scene: the transient free-surface case (interFoam)."""
-    from fricoll.base.errors import FricollError
-
-    raise FricollError(
-        f"{sc.source}: [scenario] kind = {sc.scenario.kind!r}: the interFoam scenarios are not "
-        "in this version of fricoll yet (issue 8); remove [scenario] for the steady run"
-    )
 
 
 def _summary_in_out(summary: dict[str, Any], out_path: Path, copy: Path) -> dict[str, Any]:
@@ -377,6 +365,48 @@ def _run_section(
             plot_section(sec.case, sec.table, summary, sc, png)
             results.write("section.png", png.read_bytes())
         summary["section_png"] = str(out_path / "section.png")
+    return summary
+
+
+def _run_scenario(
+    sc: Scene,
+    case: Path,
+    env: Any,
+    results: ResultsDir,
+    out_path: Path,
+    copy: Path,
+    collect: Callable[[Path], Path],
+    progress: bool,
+    plot: bool,
+    timeout_s: float | None,
+    notify: Callable[[str], None] | None,
+) -> dict[str, Any]:
+    """A free-surface scenario (interFoam): run, then profile.csv, history.csv, deposit.csv,
+    the final state's picture and the animation into the attempt folder."""
+    from fricoll.foam.column import profile_csv
+    from fricoll.foam.surge import deposit_csv, history_csv, run_uniform
+
+    surge = run_uniform(
+        sc,
+        case,
+        env,
+        progress=progress,
+        timeout_s=timeout_s,
+        notify=notify,
+        collect=collect,
+        on_solve=_start_preload if plot else None,
+    )
+    summary = _summary_in_out(surge.summary, out_path, copy)
+    results.write("profile.csv", profile_csv(surge.profile))
+    results.write("history.csv", history_csv(surge.history))
+    results.write("deposit.csv", deposit_csv(surge))
+    if plot:
+        from fricoll.post.surge_figure import animation_gif, final_state_png
+
+        summary["final_png"] = str(out_path / "final.png")
+        results.write("final.png", final_state_png(surge, sc))
+        summary["animation_gif"] = str(out_path / "animation.gif")
+        results.write("animation.gif", animation_gif(surge, sc))
     return summary
 
 

@@ -182,17 +182,13 @@ class Scenario:
     """A transient free-surface scenario (interFoam) instead of a steady run; ``kind`` None
     (no ``[scenario]`` table) is a steady run (:mod:`fricoll.core.scenario_scene`)."""
 
-    kind: str | None = None  #: uniform | collapse
+    kind: str | None = None  #: uniform
     end_time: float | None = None  #: simulated time [s]
     max_courant: float | None = None  #: interFoam maxCo and maxAlphaCo [-]
     write_interval: float | None = None  #: simulated time between written fields [s]
     pressure_floor: float | None = None  #: floor of the effective normal stress [Pa]
     air_height: float | None = None  #: uniform: air above the suspension [m]
     cells_depth: int | None = None  #: uniform: cells across the suspension's depth
-    column_length: float | None = None  #: collapse: L0 [m]
-    column_height: float | None = None  #: collapse: H0 [m]
-    domain_length: float | None = None  #: collapse: bed length from the wall [m]
-    cell_size: float | None = None  #: collapse: square cells of this side [m]
 
     @property
     def active(self) -> bool:
@@ -616,10 +612,6 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
             int,
             _between(4, 100_000, "cells across the suspension's depth", lo_open=False),
         ),
-        "column_length": (_NUM, _closed(1e-4, 1e3, "the column's initial length L0", "m")),
-        "column_height": (_NUM, _closed(1e-4, 1e3, "the column's initial height H0", "m")),
-        "domain_length": (_NUM, _closed(1e-4, 1e4, "bed length from the back wall", "m")),
-        "cell_size": (_NUM, _closed(1e-6, 10.0, "side of the square cells", "m")),
     },
 }
 _REQUIRED = {
@@ -647,16 +639,6 @@ def _type_name(t: type) -> str:
 
 def _fmt(v: Any) -> str:
     return repr(v) if isinstance(v, str) else f"{v}"
-
-
-def _is_collapse(data: dict[str, Any]) -> bool:
-    scenario = data.get("scenario")
-    return isinstance(scenario, dict) and scenario.get("kind") == "collapse"
-
-
-def _horizontal_collapse_bed(table: str, key: str, value: Any, data: dict[str, Any]) -> bool:
-    """True for ``[channel] slope = 0`` of a collapse scenario: its bed is horizontal."""
-    return table == "channel" and key == "slope" and value == 0.0 and _is_collapse(data)
 
 
 def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
@@ -720,18 +702,13 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
             if isinstance(value, float) and not math.isfinite(value):
                 bad(full, value, "a finite number", "not a number")
                 continue
-            if (
-                check is not None
-                and not _horizontal_collapse_bed(table, key, value, data)
-                and (res := check(value)) is not None
-            ):
+            if check is not None and (res := check(value)) is not None:
                 bad(full, value, *res)
                 continue
             if typ is list:  # a surveyed section: tuples of floats (hashable, frozen)
                 value = tuple((float(z), float(y)) for z, y in cast(list[Any], value))
             got[key] = value
-        optional = {"depth"} if _is_collapse(data) and table == "channel" else set()
-        for key in sorted(_REQUIRED.get(table, set()) - raw.keys() - optional):
+        for key in sorted(_REQUIRED.get(table, set()) - raw.keys()):
             problems.append(
                 f"{source}: [{table}] {key}: missing (required, {spec[key][0].__name__})"
             )
@@ -780,12 +757,10 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
         source=source,
         defaults_used=tuple(defaults),
     )
-    if scene.scenario.kind != "collapse":  # a collapse has no steady flow to derive
-        problems.extend(derived_problems(scene))
+    problems.extend(derived_problems(scene))
     if problems:
         raise SceneError(source, problems)
-    if scene.scenario.kind != "collapse":
-        warnings.extend(_soft_warnings(scene))
+    warnings.extend(_soft_warnings(scene))
     return Scene(**{**scene.__dict__, "warnings": tuple(warnings)})
 
 
@@ -857,8 +832,6 @@ def _check_physics(
     if model.closure in VISCOUS_CLOSURES:
         _check_viscous(model, chan, mat, bad)
         return
-    if values["scenario"].get("kind") == "collapse":
-        return  # a collapse spreads and stops on a horizontal bed: no steady window
     window = steady_window(mat, model, k_of(mat, model))
     lo, hi = window
     # mu(I) reaches mu_2 only as I -> infinity: its window is open at theta_2

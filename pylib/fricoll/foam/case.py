@@ -245,14 +245,16 @@ def write_case(
     values: dict[str, str] | None = None,
     extra_groups: Sequence[tuple[str, tuple[str, ...]]] = (),
     kind: str = "column",
+    template: Path | None = None,
 ) -> Path:
     """Write ``scene`` as an OpenFOAM case in ``case`` (created; must not hold another case);
     ``code`` and ``ref`` (the C++ and the analytic reference) when the caller has them;
-    ``values``/``extra_groups``: the sceneValues entries of another case kind (a section)."""
+    ``values``/``extra_groups``: the sceneValues entries of another case kind (a section);
+    ``template``: the case folder to start from (default ``foamcase/template``)."""
     code = code or coded_source()
     ref = ref or reference(scene)
     values = values if values is not None else case_values(scene, ref)
-    template = foamcase_dir() / "template"
+    template = template or foamcase_dir() / "template"
     case.mkdir(parents=True, exist_ok=True)
     for src in sorted(template.rglob("*")):
         rel = src.relative_to(template)

@@ -326,16 +326,21 @@ def cached_library(
 
 
 def ensure_library(
-    env: FoamEnvironment, code: CodedSource, case: Path, notify: Notify | None = None
+    env: FoamEnvironment,
+    code: CodedSource,
+    case: Path,
+    notify: Notify | None = None,
+    compile_from: Path | None = None,
 ) -> bool:
     """Link the verified cached library into ``case``; compile (or rebuild) it first when it
     is missing or corrupt, saying why through ``notify`` (default: a LibraryCacheWarning).
 
     Call it before ``env.hand_over(case)`` (the ``dynamicCode`` folders are then created
     root-owned and handed over with the rest); it is also safe after. Returns True when this
-    call compiled.
+    call compiled. ``compile_from``: a simpleFoam case of the same code to compile with (one
+    iteration of it), when ``case`` is another solver's (an interFoam scenario).
     """
-    lib, compiled = cached_library(env, code, case, notify)
+    lib, compiled = cached_library(env, code, compile_from or case, notify)
     _link_library(case, env, lib)
     return compiled
 
