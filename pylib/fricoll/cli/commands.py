@@ -41,6 +41,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(dumps(summary))
     elif summary.get("kind") == "section":
         _print_section(scene.name, summary, out, args.no_plot)
+    elif summary.get("kind") == "uniform":
+        _print_scenario(scene.name, summary, out, args.no_plot)
     else:
         print(
             f"{scene.name}: converged in {summary['iterations']} iterations, "
@@ -79,6 +81,30 @@ def _print_section(name: str, summary: dict[str, object], out: Path, no_plot: bo
     )
     pictures = "" if no_plot else ", section.png"
     print(f"  results in {out}/ (case/, section.csv, summary.json{pictures})")
+
+
+def _print_scenario(name: str, summary: dict[str, object], out: Path, no_plot: bool) -> None:
+    s: dict[str, Any] = dict(summary)
+    print(
+        f"{name}: uniform free-surface scenario, {s['simulated_time_s']:.4g} s simulated in "
+        f"{s['time_steps']} time steps on {s['cells']} cells, {s['wall_time_s']:.1f} s "
+        f"(compiled: {s['compiled']}, max Courant {s['max_courant']:.3g})"
+    )
+    print(
+        f"  discharge  interFoam {s['discharge_foam_m2_s']:.6g} m^2/s, theory "
+        f"{s['discharge_theory_m2_s']:.6g} m^2/s, error {100 * s['discharge_rel_error']:+.4f} % "
+        f"(drift over the last tenth {s['discharge_drift_last_tenth']:.2e})"
+    )
+    print(
+        f"  interior profile max error {100 * s['profile_max_rel_error_interior']:.4f} %, "
+        f"suspension volume change {s['mass_rel_error']:.2e}, alpha in "
+        f"[{s['alpha_min']:.3g}, {s['alpha_max']:.6g}]"
+    )
+    pictures = "" if no_plot else ", final.png, animation.gif"
+    print(
+        f"  results in {out}/ (case/, profile.csv, history.csv, deposit.csv, summary.json"
+        f"{pictures})"
+    )
 
 
 def cmd_doctor(args: argparse.Namespace) -> int:

@@ -39,9 +39,16 @@ from fricoll.foam.fields import read_field, read_vector_field, time_dirs
 from fricoll.foam.library_cache import ensure_library
 from fricoll.foam.runner import finish_case, run_app
 
-#: air above the suspension [kg/m^3, Pa s]
+#: air above the suspension [kg/m^3, Pa s]; in a scene of scaled units (SedFoam's rho_p = 1)
+#: the air's density is AIR_DENSITY_RATIO x the mixture's instead, so it stays 1000x lighter
 AIR_DENSITY = 1.2
 AIR_VISCOSITY = 1.8e-5
+AIR_DENSITY_RATIO = 1e-3
+
+
+def air_density(scene: Scene) -> float:
+    """The density of the air layer [kg/m^3]: 1.2, or 1e-3 x the mixture's if that is less."""
+    return min(AIR_DENSITY, AIR_DENSITY_RATIO * scene.material.mixture_density)
 #: nu_bed dt/dy^2 of the time step: 80 ran stable in the prototype sweep, 150-250 did not
 #: (a noisy limit cycle or a runaway: the viscosity is lagged by a step); docs/model.md §13
 DIFFUSION_NUMBER = 40.0
@@ -110,7 +117,7 @@ def plan_uniform(scene: Scene, ref: Reference | None = None) -> UniformPlan:
         max_delta_t=dt_max,
         delta_t=min(dt_max, 1e-3 * end),
         pressure_floor=floor,
-        pressure_surface=AIR_DENSITY * ch.gravity * cos_t * (height - h),
+        pressure_surface=air_density(scene) * ch.gravity * cos_t * (height - h),
     )
 
 
@@ -127,7 +134,7 @@ def uniform_values(scene: Scene, plan: UniformPlan, ref: Reference) -> dict[str,
         "maxCourant": scene.scenario.max_courant or 0.5,
         "maxDeltaT": plan.max_delta_t,
         "gravityNormal": -ch.gravity * math.cos(ch.theta),
-        "airDensity": AIR_DENSITY,
+        "airDensity": air_density(scene),
         "airKinematicViscosity": AIR_VISCOSITY / AIR_DENSITY,
         "pressureFloor": plan.pressure_floor,
         "pressureSurface": plan.pressure_surface,
