@@ -47,6 +47,16 @@ SECTION_FILES = (
     "rectangular/system/blockMeshDict",
     "trapezoidal/system/blockMeshDict",
 )
+#: the interFoam scenario's case template (fricoll.foam.surge)
+SURGE_FILES = tuple(
+    f"uniform/{f}"
+    for f in (
+        "0.orig/U", "0.orig/p_rgh", "0.orig/alpha.suspension", "constant/g", "constant/hRef",
+        "constant/transportProperties", "constant/turbulenceProperties", "system/blockMeshDict",
+        "system/controlDict", "system/fvSchemes", "system/fvSolution", "system/fvOptions",
+        "system/setFieldsDict", "Allrun", "Allclean",
+    )
+)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -64,7 +74,9 @@ def _data_checks() -> list[Check]:
     case_files = [f"template/{f}" for f in TEMPLATE_FILES]
     case_files += [f"granularStress/{f}" for f in CODE_FILES]
     case_files += [f"section/{f}" for f in SECTION_FILES]
-    scenes = ["glass-beads-water.toml", "flume-rough-walls.toml", "surveyed-gully.toml"]
+    case_files += [f"surge/{f}" for f in SURGE_FILES]
+    scenes = ["glass-beads-water.toml", "flume-rough-walls.toml", "surveyed-gully.toml",
+              "uniform-free-surface.toml"]  # fmt: skip
     for name, files in (("foamcase", case_files), ("scenes", scenes)):
         try:
             d = data_dir(name)
@@ -97,6 +109,7 @@ def _foam_checks(clean: bool) -> list[Check]:
     # checkMesh, decomposePar, reconstructPar, mpirun: cross-sections (serial and --parallel)
     apps = ["simpleFoam", "blockMesh", "foamToVTK", "foamDictionary", "checkMesh"]
     apps += ["decomposePar", "reconstructPar", "mpirun"]
+    apps += ["interFoam", "setFields"]  # the free-surface scenarios
     path = env.env.get("PATH", "")
     missing = [a for a in apps if shutil.which(a, path=path) is None]
     out.append(
