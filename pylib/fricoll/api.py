@@ -104,6 +104,8 @@ class Result:
         reader = pv.OpenFOAMReader(str(self.case / "case.foam"))
         reader.set_active_time_value(reader.time_values[-1])
         grid: Any = reader.read()["internalMesh"]
+        if self.summary.get("kind") == "uniform":  # a scenario: OpenFOAM's fields, air included
+            return grid
         prof = self.profile
         if self.is_section:  # section.csv is in OpenFOAM's cell order, as the reader's cells
             for name, col in (
