@@ -49,6 +49,8 @@ AIR_DENSITY_RATIO = 1e-3
 def air_density(scene: Scene) -> float:
     """The density of the air layer [kg/m^3]: 1.2, or 1e-3 x the mixture's if that is less."""
     return min(AIR_DENSITY, AIR_DENSITY_RATIO * scene.material.mixture_density)
+
+
 #: nu_bed dt/dy^2 of the time step: 80 ran stable in the prototype sweep, 150-250 did not
 #: (a noisy limit cycle or a runaway: the viscosity is lagged by a step); docs/model.md §13
 DIFFUSION_NUMBER = 40.0
