@@ -215,7 +215,8 @@ def _place_depth(scene: Scene, accuracy: float, where: float) -> float | None:
     rng = da.theory_depth_range(scene, accuracy)
     if not rng.low < rng.high:
         return None
-    return rng.low * (rng.high / rng.low) ** where
+    # clamped: low (high/low)^1 can round one ulp above high (hypothesis found it at 1000 m)
+    return min(max(rng.low * (rng.high / rng.low) ** where, rng.low), rng.high)
 
 
 def _check_depth_range(scene: Scene, e: da.VoellmyExport, data: st.DataObject) -> None:
