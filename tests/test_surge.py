@@ -227,3 +227,39 @@ def test_uniform_case_reruns_by_hand_as_an_ordinary_user(
 def test_parallel_is_refused_for_the_periodic_column(foam: FoamEnvironment, tmp_path: Path):
     with pytest.raises(ValueError, match="parallel = 2: allowed 1 for the uniform scenario"):
         run(SCENE, tmp_path / "p", env=foam, parallel=2)
+
+
+def test_a_run_away_that_reached_its_end_is_refused(tmp_path: Path) -> None:
+    """check_settled on the numbers of a run away (docs/stability.md: it 'completed' with alpha
+    at 2.9 and the Courant number at 1e5) and of a settled run."""
+    from types import SimpleNamespace
+
+    from fricoll.base.errors import SolverError
+    from fricoll.foam.surge import InterMonitor, check_settled
+
+    solve = SimpleNamespace(command=["interFoam"], log=tmp_path / "log", tail="")
+    good = InterMonitor(1.0, 1.0, times=[0.5, 0.9, 1.0], discharges=[0.9, 1.0, 1.0])
+    good.alpha_min, good.alpha_max, good.max_courant = 0.0, 1.0, 1e-4
+    check_settled(good, solve, tmp_path)
+    bad = InterMonitor(1.0, 1.0, times=[0.5, 0.9, 1.0], discharges=[0.9, 1.0, -1.1])
+    bad.alpha_min, bad.alpha_max, bad.max_courant = 0.0, 2.9, 1e5
+    with pytest.raises(SolverError) as err:
+        check_settled(bad, solve, tmp_path)
+    msg = str(err.value)
+    assert "alpha.suspension reached [0, 2.9]" in msg and "Courant number reached 1e+05" in msg
+    assert "still changes by" in msg
+
+
+@pytest.mark.openfoam
+def test_too_large_a_time_step_is_a_failed_run_with_its_case(
+    foam: FoamEnvironment, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """8x the time step's diffusion number ran away in the stress sweep but 'completed':
+    now it is a SolverError that names the cause, with the case kept."""
+    import fricoll.foam.surge as surge
+    from fricoll.base.errors import SolverError
+
+    monkeypatch.setattr(surge, "DIFFUSION_NUMBER", 320.0)
+    with pytest.raises(SolverError, match="diverged") as err:
+        run(parse_scene(_data(cells_depth=60)), tmp_path / "away", env=foam, plot=False)
+    assert (err.value.case / "system" / "controlDict").exists()

@@ -63,6 +63,11 @@ FRAMES = 40
 STEADY_TAIL = 0.1
 #: cells with y/h at most this count as interior (the surface is singular, as in the column)
 INTERIOR_FRACTION = 0.9
+#: a finished run is refused when alpha leaves [0, 1] by more than this, or when its discharge
+#: changed by more than DRIFT_TOLERANCE over the last STEADY_TAIL (the noisiest clean run of
+#: docs/stability.md drifted 1.3e-3 with alpha at 1.006; the shipped runs 2e-5 to 5e-5)
+ALPHA_TOLERANCE = 1e-3
+DRIFT_TOLERANCE = 1e-2
 #: |q| above this times the theory's: diverged
 BLOW_UP_FACTOR = 1e3
 #: the effective-normal-stress floor, x the bed's rho' g cos(theta) h, when not given
@@ -149,15 +154,23 @@ def uniform_values(scene: Scene, plan: UniformPlan, ref: Reference) -> dict[str,
 
 
 _GROUPS = (
-    ("The periodic box [m]: x down the slope, y normal to the bed", (
-        "boxLength", "boxHeight", "boxOutside", "cellsX", "cellsY")),
-    ("Time control [s]: interFoam's Courant limits and the diffusion limit maxDeltaT", (
-        "endTime", "deltaT", "writeInterval", "maxCourant", "maxDeltaT")),
-    ("Gravity normal to the bed [m/s^2]; air [kg/m^3, m^2/s]", (
-        "gravityNormal", "airDensity", "airKinematicViscosity")),
-    ("Pressure-based granular stress [Pa]: floor of sigma', the pressure at the surface", (
-        "pressureFloor", "pressureSurface")),
-)  # fmt: skip
+    (
+        "The periodic box [m]: x down the slope, y normal to the bed",
+        ("boxLength", "boxHeight", "boxOutside", "cellsX", "cellsY"),
+    ),
+    (
+        "Time control [s]: interFoam's Courant limits and the diffusion limit maxDeltaT",
+        ("endTime", "deltaT", "writeInterval", "maxCourant", "maxDeltaT"),
+    ),
+    (
+        "Gravity normal to the bed [m/s^2]; air [kg/m^3, m^2/s]",
+        ("gravityNormal", "airDensity", "airKinematicViscosity"),
+    ),
+    (
+        "Pressure-based granular stress [Pa]: floor of sigma', the pressure at the surface",
+        ("pressureFloor", "pressureSurface"),
+    ),
+)
 
 
 def write_uniform_case(
@@ -307,6 +320,7 @@ def run_uniform(
             solve.log,
             solve.tail,
         )
+    check_settled(monitor, solve, case)
     local, _ = finish_case(env, case, False, collect, timings)
     t = time.perf_counter()
     summary, profile, frames = evaluate_uniform(scene, local, plan, ref, monitor)
@@ -325,6 +339,42 @@ def run_uniform(
         "volume_m3": np.asarray(monitor.volumes),
     }
     return SurgeRun(local, summary, profile, history, frames, plan)
+
+
+def tail_drift(times: list[float], discharges: list[float]) -> float:
+    """Relative change of the discharge over the last STEADY_TAIL of the run [-]."""
+    i = int(np.searchsorted(times, times[-1] * (1 - STEADY_TAIL)))
+    q_tail = discharges[min(i, len(discharges) - 1)]
+    return (discharges[-1] - q_tail) / discharges[-1] if discharges[-1] else math.inf
+
+
+def check_settled(monitor: InterMonitor, solve: Any, case: Path) -> None:
+    """Raise SolverError (the case kept) for a run that reached its end time but ran away:
+    the volume fraction out of its bounds, the Courant number above 1 (interFoam's own
+    control lost), or a discharge still drifting (docs/stability.md: runaways at too large a
+    time step 'completed' with alpha at 2-3 and the discharge off by 100-200 %)."""
+    problems = []
+    if monitor.alpha_min < -ALPHA_TOLERANCE or monitor.alpha_max > 1 + ALPHA_TOLERANCE:
+        problems.append(
+            f"alpha.suspension reached [{monitor.alpha_min:.6g}, {monitor.alpha_max:.6g}] "
+            f"(allowed [0, 1] within {ALPHA_TOLERANCE:g})"
+        )
+    if monitor.max_courant > 1.0:
+        problems.append(f"the Courant number reached {monitor.max_courant:.3g} (> 1)")
+    drift = tail_drift(monitor.times, monitor.discharges)
+    if not abs(drift) <= DRIFT_TOLERANCE:
+        problems.append(
+            f"the discharge still changes by {drift:.3g} over the last tenth of the run "
+            f"(allowed {DRIFT_TOLERANCE:g}; a longer [scenario] end_time may settle it)"
+        )
+    if problems:
+        raise SolverError(
+            "diverged or not settled: " + "; ".join(problems),
+            solve.command,
+            case,
+            solve.log,
+            solve.tail,
+        )
 
 
 def _restore0(case: Path) -> None:
@@ -363,9 +413,6 @@ def evaluate_uniform(
     q_fields = float(np.sum(alpha * u) * plan.dy)
     q_log = monitor.discharges[-1]
     surface = float(np.sum(alpha) * plan.dy)
-    tail_start = monitor.times[-1] * (1 - STEADY_TAIL)
-    i_tail = int(np.searchsorted(monitor.times, tail_start))
-    q_tail = monitor.discharges[min(i_tail, len(monitor.discharges) - 1)]
     v0, v1 = monitor.volumes[0], monitor.volumes[-1]
     summary: dict[str, Any] = {
         "scene": scene.name,
@@ -384,7 +431,7 @@ def evaluate_uniform(
         "discharge_fields_m2_s": q_fields,
         "discharge_theory_m2_s": ref.discharge,
         "discharge_rel_error": (q_log - ref.discharge) / ref.discharge,
-        "discharge_drift_last_tenth": (q_log - q_tail) / q_log,
+        "discharge_drift_last_tenth": tail_drift(monitor.times, monitor.discharges),
         "profile_max_rel_error_interior": float(np.max(np.abs(rel[interior]))),
         "profile_max_rel_error_all": float(np.max(np.abs(rel))),
         "surface_velocity_foam_m_s": float(us[-1]),
