@@ -25,8 +25,6 @@ KIND_KEYS = {
 COMMON_KEYS = ("kind", "end_time", "max_courant", "write_interval", "pressure_floor")
 #: interFoam's Courant limit for the momentum and the interface (its tutorials use 0.5-1)
 DEFAULT_MAX_COURANT = 0.5
-#: frames of the animation (write times) when ``write_interval`` is not given
-DEFAULT_FRAMES = 40
 #: uniform: cells across the suspension's depth (120 gave -0.51 % on the frictional-collisional
 #: discharge, the log singularity of the top cell, and -0.02 % under mu(I): docs/model.md
 #: section 13), and the air layer's height over the depth

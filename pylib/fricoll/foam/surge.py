@@ -70,8 +70,6 @@ ALPHA_TOLERANCE = 1e-3
 DRIFT_TOLERANCE = 1e-2
 #: |q| above this times the theory's: diverged
 BLOW_UP_FACTOR = 1e3
-#: the effective-normal-stress floor, x the bed's rho' g cos(theta) h, when not given
-PRESSURE_FLOOR_RATIO = 0.0
 
 _TIME = re.compile(r"^Time = (\S+)")
 _COURANT = re.compile(r"^Courant Number mean: \S+ max: (\S+)")
@@ -99,7 +97,7 @@ class UniformPlan:
 def plan_uniform(scene: Scene, ref: Reference | None = None) -> UniformPlan:
     """The box of ``scene``'s uniform scenario (defaults from the module's constants)."""
     ref = ref or reference(scene)
-    sc, ch, m = scene.scenario, scene.channel, scene.material
+    sc, ch = scene.scenario, scene.channel
     assert sc.kind == "uniform" and sc.cells_depth and sc.air_height is not None
     h = ch.depth
     dy = h / sc.cells_depth
@@ -109,9 +107,8 @@ def plan_uniform(scene: Scene, ref: Reference | None = None) -> UniformPlan:
     end = sc.end_time if sc.end_time is not None else SPINUP_TIMES * spin
     dt_max = DIFFUSION_NUMBER * dy * dy / ref.bed_viscosity
     cos_t = math.cos(ch.theta)
-    floor = sc.pressure_floor
-    if floor is None:
-        floor = PRESSURE_FLOOR_RATIO * m.buoyant_density * ch.gravity * cos_t * h
+    # no floor by default: up to 1 % of the bed stress moved the discharge by < 1.4e-5
+    floor = sc.pressure_floor if sc.pressure_floor is not None else 0.0
     return UniformPlan(
         cells_x=1,
         cells_y=sc.cells_depth + cells_air,
@@ -437,7 +434,6 @@ def evaluate_uniform(
         "surface_velocity_foam_m_s": float(us[-1]),
         "surface_height_m": surface,
         "surface_height_rel_error": (surface - h) / h,
-        "surface_flatness_rel": 0.0,  # one cell along the periodic box: flat by construction
         "end_time_s": plan.end_time,
         "max_delta_t_s": plan.max_delta_t,
         "spinup_time_scale_s": h * h / ref.bed_viscosity,
