@@ -56,12 +56,12 @@ if (coeffs_.getOrDefault<word>("normalStress", "overburden") == "pressure")
     return;
 }
 
-const volTensorField gradU(fvc::grad(U));
-const surfaceVectorField nf(mesh.Sf()/mesh.magSf());
-const surfaceVectorField snGradU(fvc::snGrad(U));
-surfaceTensorField gradUf(fvc::interpolate(gradU));
-gradUf += nf*(snGradU - (nf & gradUf));
-const surfaceScalarField gammaDot(Foam::sqrt(2.0)*mag(symm(gradUf)));
+const fricoll::FaceGradient fg(U);
+const volTensorField& gradU = fg.gradU;
+const surfaceVectorField& nf = fg.nf;
+const surfaceVectorField& snGradU = fg.snGradU;
+const surfaceTensorField& gradUf = fg.gradUf;
+const surfaceScalarField& gammaDot = fg.gammaDot;
 
 surfaceScalarField nuS
 (
@@ -215,42 +215,6 @@ if (slidingIds.size())
 // secant face values of each cell), registered with AUTO_WRITE so that it is
 // written with U and p at every write time, the last one included; likewise
 // the cell shear rate "shearRate".
-if (!mesh.foundObject<volScalarField>("nuGranular"))
-{
-    volScalarField* nuCell = new volScalarField
-    (
-        IOobject
-        (
-            "nuGranular",
-            mesh.time().timeName(),
-            mesh,
-            IOobject::NO_READ,
-            IOobject::AUTO_WRITE
-        ),
-        mesh,
-        dimensionedScalar(dimViscosity, Zero)
-    );
-    nuCell->store();
-}
-volScalarField& nuCell = mesh.lookupObjectRef<volScalarField>("nuGranular");
-nuCell = fvc::average(nuS);
+fricoll::writtenField(mesh, "nuGranular", dimViscosity) = fvc::average(nuS);
 // and the shear rate sqrt(2) |symm(grad U)| of the cell gradient, "shearRate" [1/s]
-if (!mesh.foundObject<volScalarField>("shearRate"))
-{
-    volScalarField* gdCell = new volScalarField
-    (
-        IOobject
-        (
-            "shearRate",
-            mesh.time().timeName(),
-            mesh,
-            IOobject::NO_READ,
-            IOobject::AUTO_WRITE
-        ),
-        mesh,
-        dimensionedScalar(dimless/dimTime, Zero)
-    );
-    gdCell->store();
-}
-volScalarField& gdCell = mesh.lookupObjectRef<volScalarField>("shearRate");
-gdCell = Foam::sqrt(2.0)*mag(symm(gradU));
+fricoll::writtenField(mesh, "shearRate", dimless/dimTime) = Foam::sqrt(2.0)*mag(symm(gradU));

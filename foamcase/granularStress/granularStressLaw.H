@@ -256,6 +256,40 @@ struct StressLaw
     }
 };
 
+//- The velocity gradient on the faces, where the discrete momentum balance
+//  is written: the interpolated cell gradient with its normal part replaced
+//  by snGrad, and the shear rate sqrt(2)|symm(gradUf)| it gives
+struct FaceGradient
+{
+    const volTensorField gradU;         //- cell gradient [1/s]
+    const surfaceVectorField nf;        //- unit face normals
+    const surfaceVectorField snGradU;   //- face-normal gradient [1/s]
+    surfaceTensorField gradUf;          //- face gradient [1/s]
+    const surfaceScalarField gammaDot;  //- face shear rate [1/s]
+
+    explicit FaceGradient(const volVectorField& U)
+    :
+        gradU(fvc::grad(U)),
+        nf(U.mesh().Sf()/U.mesh().magSf()),
+        snGradU(fvc::snGrad(U)),
+        gradUf(correctedFaceGradient(gradU, nf, snGradU)),
+        gammaDot(Foam::sqrt(2.0)*mag(symm(gradUf)))
+    {}
+
+    static tmp<surfaceTensorField> correctedFaceGradient
+    (
+        const volTensorField& gradU,
+        const surfaceVectorField& nf,
+        const surfaceVectorField& snGradU
+    )
+    {
+        tmp<surfaceTensorField> tg(fvc::interpolate(gradU));
+        tg.ref() += nf*(snGradU - (nf & tg()));
+        return tg;
+    }
+};
+
+
 //- The face volume fraction the granular stress is weighted by: the smaller
 //  alpha of the two cells, so that a face between the suspension and an air
 //  cell carries no granular stress (the free surface is stress-free; a linear
@@ -357,12 +391,10 @@ inline void addPressureBasedStress
             << exit(FatalIOError);
     }
 
-    const volTensorField gradU(fvc::grad(U));
-    const surfaceVectorField nf(mesh.Sf()/mesh.magSf());
-    const surfaceVectorField snGradU(fvc::snGrad(U));
-    surfaceTensorField gradUf(fvc::interpolate(gradU));
-    gradUf += nf*(snGradU - (nf & gradUf));
-    const surfaceScalarField gammaDot(Foam::sqrt(2.0)*mag(symm(gradUf)));
+    const FaceGradient fg(U);
+    const volTensorField& gradU = fg.gradU;
+    const surfaceTensorField& gradUf = fg.gradUf;
+    const surfaceScalarField& gammaDot = fg.gammaDot;
     const tmp<surfaceScalarField> talphaf(minFaceFraction(alpha));
     const surfaceScalarField& alphaf = talphaf();
     const surfaceScalarField pf(fvc::interpolate(p));
