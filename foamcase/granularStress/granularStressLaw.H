@@ -128,7 +128,14 @@ struct StressLaw
         rhoP = positive(dict, "particleDensity");
         d = positive(dict, "particleDiameter");
         g = positive(dict, "gravity");
-        const scalar theta = degToRad(positive(dict, "slope"));
+        const scalar slope = dict.get<scalar>("slope");
+        if (!(slope >= 0 && slope < 90))
+        {
+            FatalIOErrorInFunction(dict)
+                << "entry 'slope' = " << slope << " must be in [0, 90) deg"
+                << exit(FatalIOError);
+        }
+        const scalar theta = degToRad(slope);
         cosTheta = Foam::cos(theta);
         sinTheta = Foam::sin(theta);
         h = positive(dict, "depth");
@@ -353,6 +360,157 @@ inline volScalarField& writtenField
 }
 
 
+//- The mesh's cells in columns along the unit vector "down" (gravity), for the
+//  weight of the suspension above each cell: cells whose centres share the
+//  same position across "down" (to 1e-6 of the mesh size) form a column, each
+//  ordered from the top down. The columns of a block mesh with straight edges
+//  along gravity; in parallel a column must lie on one processor (decompose
+//  across gravity only). Built once per mesh (the mesh does not move).
+struct GravityColumns
+{
+    labelList order;    //- the cells, column after column, top first
+    labelList start;    //- column c is order[start[c] .. start[c + 1] - 1]
+    scalarField height; //- extent of each cell along down, V/A_down [m]
+    vector down;
+
+    GravityColumns(const fvMesh& mesh, const vector& d)
+    :
+        order(identity(mesh.nCells())),
+        start(),
+        height(mesh.nCells(), Zero),
+        down(d/mag(d))
+    {
+        const vectorField& C = mesh.C().primitiveField();
+        const scalarField& V = mesh.V().field();
+        // Projected area of each cell across down: half the sum of |Sf & down|
+        scalarField area(mesh.nCells(), Zero);
+        const vectorField& Sf = mesh.Sf().primitiveField();
+        const labelUList& own = mesh.owner();
+        const labelUList& nei = mesh.neighbour();
+        forAll(own, facei)
+        {
+            const scalar a = 0.5*mag(Sf[facei] & down);
+            area[own[facei]] += a;
+            area[nei[facei]] += a;
+        }
+        forAll(mesh.boundary(), patchi)
+        {
+            const fvPatch& pp = mesh.boundary()[patchi];
+            const labelUList& fc = pp.faceCells();
+            const vectorField& pSf = pp.Sf();
+            forAll(fc, i)
+            {
+                area[fc[i]] += 0.5*mag(pSf[i] & down);
+            }
+        }
+        forAll(height, celli)
+        {
+            height[celli] = V[celli]/max(area[celli], VSMALL);
+        }
+        // Two unit vectors across down, and quantised positions along them
+        vector e1(1, 0, 0);
+        if (mag(e1 & down) > 0.9)
+        {
+            e1 = vector(0, 1, 0);
+        }
+        e1 -= (e1 & down)*down;
+        e1 /= mag(e1);
+        const vector e2(down ^ e1);
+        const scalar tol = 1e-6*mag(mesh.bounds().span());
+        List<FixedList<scalar, 3>> key(mesh.nCells());
+        forAll(C, celli)
+        {
+            key[celli][0] = std::round((C[celli] & e1)/tol);
+            key[celli][1] = std::round((C[celli] & e2)/tol);
+            key[celli][2] = C[celli] & down;
+        }
+        std::sort
+        (
+            order.begin(),
+            order.end(),
+            [&key](const label a, const label b)
+            {
+                const FixedList<scalar, 3>& ka = key[a];
+                const FixedList<scalar, 3>& kb = key[b];
+                if (ka[0] != kb[0]) return ka[0] < kb[0];
+                if (ka[1] != kb[1]) return ka[1] < kb[1];
+                return ka[2] < kb[2];
+            }
+        );
+        DynamicList<label> s;
+        forAll(order, i)
+        {
+            const FixedList<scalar, 3>& k = key[order[i]];
+            if
+            (
+                i == 0
+             || k[0] != key[order[i - 1]][0]
+             || k[1] != key[order[i - 1]][1]
+            )
+            {
+                s.append(i);
+            }
+        }
+        s.append(order.size());
+        start.transfer(s);
+    }
+
+    //- The weight per unit area of alpha above each cell centre, times
+    //  scale: scale (sum of alpha h over the cells above + alpha h/2 of the
+    //  cell) [scale m]; on boundary faces the cell's value moved to the face
+    //  centre along down
+    tmp<volScalarField> weight
+    (
+        const volScalarField& alpha,
+        const scalar scale,
+        const dimensionSet& dims
+    ) const
+    {
+        const fvMesh& mesh = alpha.mesh();
+        tmp<volScalarField> tw
+        (
+            new volScalarField
+            (
+                IOobject("fricollColumnWeight", mesh.time().timeName(), mesh),
+                mesh,
+                dimensionedScalar(dims, Zero)
+            )
+        );
+        volScalarField& w = tw.ref();
+        const scalarField& a = alpha.primitiveField();
+        for (label c = 0; c + 1 < start.size(); ++c)
+        {
+            scalar above = 0;
+            for (label i = start[c]; i < start[c + 1]; ++i)
+            {
+                const label celli = order[i];
+                const scalar ah = max(a[celli], scalar(0))*height[celli];
+                w[celli] = scale*(above + 0.5*ah);
+                above += ah;
+            }
+        }
+        const vectorField& C = mesh.C().primitiveField();
+        forAll(w.boundaryField(), patchi)
+        {
+            fvPatchScalarField& pw = w.boundaryFieldRef()[patchi];
+            const labelUList& fc = mesh.boundary()[patchi].faceCells();
+            const vectorField& Cf = mesh.boundary()[patchi].Cf();
+            forAll(pw, i)
+            {
+                const label celli = fc[i];
+                pw[i] = max
+                (
+                    w[celli]
+                  + scale*max(a[celli], scalar(0))*((Cf[i] - C[celli]) & down),
+                    scalar(0)
+                );
+            }
+        }
+        return tw;
+    }
+};
+
+
 //- The granular stress of a free-surface scenario ("normalStress pressure"):
 //  on each face sigma' = alpha_f (rho'/rho) max(p_f - pressureSurface,
 //  pressureFloor) from the solved pressure field "pressureField", the secant
@@ -394,10 +552,76 @@ inline void addPressureBasedStress
     const FaceGradient fg(U);
     const volTensorField& gradU = fg.gradU;
     const surfaceTensorField& gradUf = fg.gradUf;
-    const surfaceScalarField& gammaDot = fg.gammaDot;
+    // "shearRate face" (the default): from the face gradient; "cell": from
+    // the interpolated cell gradient, a stencil two cells wide that does not
+    // see an odd-even (checkerboard) velocity mode, which the face gradient
+    // turns into a shear rate, a smaller viscosity, and a creeping deposit
+    const word rateStencil(dict.getOrDefault<word>("shearRateStencil", "face"));
+    if (rateStencil != "face" && rateStencil != "cell")
+    {
+        FatalIOErrorInFunction(dict)
+            << "entry 'shearRateStencil' = " << rateStencil
+            << ": use face or cell" << exit(FatalIOError);
+    }
+    tmp<surfaceScalarField> tCellRate;
+    if (rateStencil == "cell")
+    {
+        tCellRate = Foam::sqrt(2.0)*mag(symm(fvc::interpolate(gradU)));
+    }
+    const surfaceScalarField& gammaDot =
+        tCellRate.valid() ? tCellRate() : fg.gammaDot;
     const tmp<surfaceScalarField> talphaf(minFaceFraction(alpha));
     const surfaceScalarField& alphaf = talphaf();
-    const surfaceScalarField pf(fvc::interpolate(p));
+    const scalar ratio = law.rhoB/law.rho;
+    // The solved pressure, or with "columnBound" beta in (0, 1] the solved
+    // pressure bounded to [beta, 1/beta] times the weight of the suspension
+    // above (beta = 1: that weight, the lithostatic pressure)
+    surfaceScalarField pf(fvc::interpolate(p));
+    const scalar beta = dict.getOrDefault<scalar>("columnBound", 0);
+    if (!(beta >= 0 && beta <= 1))
+    {
+        FatalIOErrorInFunction(dict)
+            << "entry 'columnBound' = " << beta << " must be in [0, 1]"
+            << exit(FatalIOError);
+    }
+    if (beta > 0)
+    {
+        static autoPtr<GravityColumns> columns;
+        if (!columns.valid())
+        {
+            columns.reset
+            (
+                new GravityColumns(mesh, dict.get<vector>("columnDirection"))
+            );
+        }
+        const surfaceScalarField wf
+        (
+            fvc::interpolate
+            (
+                columns->weight
+                (
+                    alpha, law.rho*dict.get<scalar>("columnGravity"),
+                    dimPressure
+                )
+            )
+        );
+        forAll(pf, facei)
+        {
+            const scalar lo = beta*wf[facei];
+            pf[facei] = pSurface
+              + min(max(pf[facei] - pSurface, lo), wf[facei]/beta);
+        }
+        forAll(pf.boundaryField(), patchi)
+        {
+            fvsPatchScalarField& pp = pf.boundaryFieldRef()[patchi];
+            const fvsPatchScalarField& pw = wf.boundaryField()[patchi];
+            forAll(pp, i)
+            {
+                pp[i] = pSurface
+                  + min(max(pp[i] - pSurface, beta*pw[i]), pw[i]/beta);
+            }
+        }
+    }
 
     surfaceScalarField nuS
     (
@@ -411,11 +635,44 @@ inline void addPressureBasedStress
         mesh,
         dimensionedScalar(dimPressure, Zero)
     );
-    const scalar ratio = law.rhoB/law.rho;
+    // The face weight min(1, alpha_f/s): s = 1 (the default) is alpha_f;
+    // s < 1 gives the whole stress from alpha_f = s up, so that the cells of
+    // a diffuse sloping surface keep their friction (the pressure there is
+    // already the weight of the grains above)
+    const scalar sat = dict.getOrDefault<scalar>("fractionSaturation", 1);
+    if (!(sat > 0 && sat <= 1))
+    {
+        FatalIOErrorInFunction(dict)
+            << "entry 'fractionSaturation' = " << sat << " must be in (0, 1]"
+            << exit(FatalIOError);
+    }
+    // The pressure of still air at height z = -x & down, subtracted from p:
+    // pressureSurface + airWeight (airLevel - z) [Pa]; airWeight = 0 (the
+    // default) leaves pressureSurface alone
+    const scalar airWeight = dict.getOrDefault<scalar>("airWeight", 0);
+    tmp<surfaceScalarField> tpAir;
+    if (airWeight != 0)
+    {
+        vector down(dict.get<vector>("columnDirection"));
+        down /= mag(down);
+        const scalar airLevel = dict.get<scalar>("airLevel");
+        tpAir = mesh.Cf() & down;   // -z [m], then the air's pressure [Pa]
+        surfaceScalarField& pAir = tpAir.ref();
+        pAir.dimensions().reset(dimPressure);
+        pAir.primitiveFieldRef() =
+            pSurface + airWeight*(airLevel + pAir.primitiveField());
+        forAll(pAir.boundaryField(), patchi)
+        {
+            fvsPatchScalarField& pp = pAir.boundaryFieldRef()[patchi];
+            pp = pSurface + airWeight*(airLevel + pp);
+        }
+    }
     scalar nuT = 0;
     forAll(nuS, facei)
     {
-        sigf[facei] = alphaf[facei]*ratio*max(pf[facei] - pSurface, pFloor);
+        const scalar pAir = tpAir.valid() ? tpAir()[facei] : pSurface;
+        const scalar w = (sat == 1 ? alphaf[facei] : min(alphaf[facei]/sat, 1.0));
+        sigf[facei] = w*ratio*max(pf[facei] - pAir, pFloor);
         law.viscosities(gammaDot[facei], sigf[facei], nuS[facei], nuT);
     }
     forAll(nuS.boundaryField(), patchi)
@@ -427,7 +684,10 @@ inline void addPressureBasedStress
         const fvsPatchScalarField& pP = pf.boundaryField()[patchi];
         forAll(pN, i)
         {
-            pS[i] = pA[i]*ratio*max(pP[i] - pSurface, pFloor);
+            const scalar pAir = tpAir.valid()
+              ? tpAir().boundaryField()[patchi][i] : pSurface;
+            const scalar w = (sat == 1 ? pA[i] : min(pA[i]/sat, 1.0));
+            pS[i] = w*ratio*max(pP[i] - pAir, pFloor);
             law.viscosities(pG[i], pS[i], pN[i], nuT);
         }
     }

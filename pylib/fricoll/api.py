@@ -190,9 +190,14 @@ def run(
     if not (isinstance(parallel, int) and 1 <= parallel <= 1024):
         raise ValueError(f"parallel = {parallel!r}: allowed an integer in [1, 1024] (processes)")
     if parallel > 1 and sc.scenario.active:
+        why = (
+            "its periodic box is one column of cells; decomposing it costs more than it saves"
+            if sc.scenario.kind == "uniform"
+            else "the column bound needs whole columns of cells on one processor, and the "
+            "collapse's decomposition is not built yet"
+        )
         raise ValueError(
-            f"parallel = {parallel}: allowed 1 for the uniform scenario (its periodic box is "
-            "one column of cells; decomposing it costs more than it saves)"
+            f"parallel = {parallel}: allowed 1 for the {sc.scenario.kind} scenario ({why})"
         )
     if parallel > 1 and not sc.channel.is_section:
         raise ValueError(
@@ -385,6 +390,10 @@ def _run_scenario(
 ) -> dict[str, Any]:
     """A free-surface scenario (interFoam): run, then profile.csv, history.csv, deposit.csv,
     the final state's picture and the animation into the attempt folder."""
+    if sc.scenario.kind == "collapse":
+        return _run_collapse(
+            sc, case, env, results, out_path, copy, collect, progress, plot, timeout_s, notify
+        )
     from fricoll.foam.column import profile_csv
     from fricoll.foam.surge import deposit_csv, history_csv, run_uniform
 
@@ -409,6 +418,47 @@ def _run_scenario(
         results.write("final.png", final_state_png(surge, sc))
         summary["animation_gif"] = str(out_path / "animation.gif")
         results.write("animation.gif", animation_gif(surge, sc))
+    return summary
+
+
+def _run_collapse(
+    sc: Scene,
+    case: Path,
+    env: Any,
+    results: ResultsDir,
+    out_path: Path,
+    copy: Path,
+    collect: Callable[[Path], Path],
+    progress: bool,
+    plot: bool,
+    timeout_s: float | None,
+    notify: Callable[[str], None] | None,
+) -> dict[str, Any]:
+    """The column collapse: run, then front.csv, deposit.csv, history.csv, the final state
+    and the animation into the attempt folder."""
+    from fricoll.foam.collapse import csv_bytes, run_collapse
+
+    run = run_collapse(
+        sc,
+        case,
+        env,
+        progress=progress,
+        timeout_s=timeout_s,
+        notify=notify,
+        collect=collect,
+        on_solve=_start_preload if plot else None,
+    )
+    summary = _summary_in_out(run.summary, out_path, copy)
+    results.write("front.csv", csv_bytes(run.front))
+    results.write("deposit.csv", csv_bytes(run.deposit))
+    results.write("history.csv", csv_bytes(run.history))
+    if plot:
+        from fricoll.post.collapse_figure import animation_gif, final_state_png
+
+        summary["final_png"] = str(out_path / "final.png")
+        results.write("final.png", final_state_png(run, sc))
+        summary["animation_gif"] = str(out_path / "animation.gif")
+        results.write("animation.gif", animation_gif(run, sc))
     return summary
 
 

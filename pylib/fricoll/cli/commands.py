@@ -41,7 +41,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(dumps(summary))
     elif summary.get("kind") == "section":
         _print_section(scene.name, summary, out, args.no_plot)
-    elif summary.get("kind") == "uniform":
+    elif summary.get("kind") in ("uniform", "collapse"):
         _print_scenario(scene.name, summary, out, args.no_plot)
     else:
         print(
@@ -85,6 +85,9 @@ def _print_section(name: str, summary: dict[str, object], out: Path, no_plot: bo
 
 def _print_scenario(name: str, summary: dict[str, object], out: Path, no_plot: bool) -> None:
     s: dict[str, Any] = dict(summary)
+    if s.get("kind") == "collapse":
+        _print_collapse(name, s, out, no_plot)
+        return
     print(
         f"{name}: uniform free-surface scenario, {s['simulated_time_s']:.4g} s simulated in "
         f"{s['time_steps']} time steps on {s['cells']} cells, {s['wall_time_s']:.1f} s "
@@ -105,6 +108,34 @@ def _print_scenario(name: str, summary: dict[str, object], out: Path, no_plot: b
         f"  results in {out}/ (case/, profile.csv, history.csv, deposit.csv, summary.json"
         f"{pictures})"
     )
+
+
+def _print_collapse(name: str, s: dict[str, Any], out: Path, no_plot: bool) -> None:
+    print(
+        f"{name}: granular column collapse (a = {s['aspect_ratio']:.3g}), "
+        f"{s['simulated_time_s']:.4g} s simulated in {s['time_steps']} time steps on "
+        f"{s['cells']} cells, {s['wall_time_s']:.1f} s (compiled: {s['compiled']}, max "
+        f"Courant {s['max_courant']:.3g})"
+    )
+    print(
+        f"  runout dL/L0 {s['runout_rel']:.3g} (Lajeunesse et al. 2005: "
+        f"{s['runout_law_rel']:.3g}), final height H_f/L0 {s['final_height_rel']:.3g} "
+        f"(law {s['final_height_law_rel']:.3g}); front speed over the last tenth "
+        f"{s['front_speed_final_m_s']:.3g} m/s"
+    )
+    print(
+        f"  suspension volume change {s['mass_rel_error']:.2e}, alpha in "
+        f"[{s['alpha_min']:.3g}, {s['alpha_max']:.6g}]"
+    )
+    if not s["within_law_band"]:
+        print(
+            f"  note: more than {100 * s['law_band']:.0f} % from the laws: the collapse is not "
+            "validated yet (docs/model.md section 13)"
+        )
+    if s["reached_domain_end"]:
+        print("  note: the front reached the end of the bed: raise [scenario] domain_length")
+    pictures = "" if no_plot else ", final.png, animation.gif"
+    print(f"  results in {out}/ (case/, front.csv, deposit.csv, summary.json{pictures})")
 
 
 def cmd_doctor(args: argparse.Namespace) -> int:

@@ -6,6 +6,10 @@ steady run (docs/scenes.md, "Scenarios"; docs/model.md section 13).
 ``uniform``   the uniform channel with a real free surface: a periodic inclined box, the
               suspension ([channel] depth deep) under ``air_height`` of air, released from rest;
               it must settle to the steady solution of the analytic core
+``collapse``  a 2-D granular column, ``column_length`` L0 long and [channel] depth H0 high,
+              against a frictionless back wall on a horizontal rough bed ([channel] slope = 0),
+              released at t = 0 (Lajeunesse, Monnier & Homsy 2005; Lagree, Staron & Popinet
+              2011); compared with the runout and final-height laws
 
 A scene without ``[scenario]`` is a steady run exactly as before: no scenario key appears in
 it, its case or its ``scene.toml``. Called by :func:`fricoll.core.scene.parse_scene` on the
@@ -17,10 +21,11 @@ from __future__ import annotations
 import math
 from typing import Any
 
-SCENARIO_KINDS = ("uniform",)
+SCENARIO_KINDS = ("uniform", "collapse")
 #: keys each kind takes besides the common ones
 KIND_KEYS = {
     "uniform": ("air_height", "cells_depth"),
+    "collapse": ("column_length", "cell_size", "domain_length", "domain_height", "column_bound"),
 }
 COMMON_KEYS = ("kind", "end_time", "max_courant", "write_interval", "pressure_floor")
 #: interFoam's Courant limit for the momentum and the interface (its tutorials use 0.5-1)
@@ -33,6 +38,11 @@ UNIFORM_AIR_RATIO = 0.25
 #: the viscosity cap of a scenario, x the theory's bed viscosity: 1 to 10 x the steady maximum
 #: cost nothing in the uniform channel, 100 made the pressure matrix worse (section 13)
 SCENARIO_VISCOSITY_CAP = 10.0
+#: collapse: the cap in units of sqrt(g H0^3) (Lagree, Staron & Popinet 2011 used 100), cells
+#: across the column's smaller side, the column bound beta (1: the column's weight)
+COLLAPSE_VISCOSITY_CAP = 100.0
+COLLAPSE_CELLS = 20
+COLLAPSE_COLUMN_BOUND = 1.0
 
 
 def _fmt(v: Any) -> str:
@@ -68,6 +78,42 @@ def check_scenario(values: dict[str, dict[str, Any]], source: str, problems: lis
                 f"only with kind = {others[0]!r}" if others else "a key of [scenario]",
                 f"kind = {kind!r} takes {', '.join(sorted(allowed - {'kind'}))}",
             )
+    if kind == "collapse":
+        if ch.get("slope") != 0:
+            bad(
+                "[channel] slope",
+                ch.get("slope"),
+                "0 with [scenario] kind = 'collapse'",
+                "the column collapses on a horizontal bed; [channel] depth is its height H0",
+            )
+        if "column_length" not in sc:
+            problems.append(
+                f"{source}: [scenario] column_length: missing (required, float, with kind = "
+                "'collapse': the column's length L0 from the back wall, m)"
+            )
+        h0, l0 = ch.get("depth"), sc.get("column_length")
+        cell = sc.get("cell_size")
+        if cell is not None and h0 and l0 and cell > 0.25 * min(h0, l0):
+            bad(
+                "[scenario] cell_size",
+                cell,
+                f"<= {0.25 * min(h0, l0):g} m (a quarter of the column's smaller side)",
+                "the column needs at least 4 cells across",
+            )
+        if sc.get("domain_height") is not None and h0 and sc["domain_height"] <= h0:
+            bad(
+                "[scenario] domain_height",
+                sc["domain_height"],
+                f"> [channel] depth = {h0:g} m",
+                "the column must start under air",
+            )
+        if sc.get("domain_length") is not None and l0 and sc["domain_length"] <= l0:
+            bad(
+                "[scenario] domain_length",
+                sc["domain_length"],
+                f"> [scenario] column_length = {l0:g} m",
+                "the column needs a bed to spread on",
+            )
     for key in ("width", "section", "sidewall", "wall_friction", "shape", "bank_angle"):
         if key in ch:
             bad(
@@ -91,6 +137,20 @@ def scenario_defaults(values: dict[str, dict[str, Any]]) -> list[tuple[str, str,
             out.append(("scenario", key, value))
 
     default("max_courant", DEFAULT_MAX_COURANT)
+    if sc["kind"] == "collapse":
+        h0, l0 = ch["depth"], sc["column_length"]
+        a = h0 / l0
+        cell = sc.get("cell_size", _round(min(h0, l0) / COLLAPSE_CELLS))
+        default("cell_size", cell)
+        # Lajeunesse's runout law, tripled, and a margin: the bed the deposit can cover (the
+        # shipped a = 0.5 column ran out 2.2 x the law: docs/model.md section 13)
+        runout = 1.2 * a if a <= 2.3 else 1.9 * a ** (2.0 / 3.0)
+        default("domain_length", _round(l0 * (1.0 + 3.0 * runout) + 4 * cell))
+        default("domain_height", _round(1.2 * h0 + 4 * cell))
+        default("column_bound", COLLAPSE_COLUMN_BOUND)
+        if "viscosity_cap" not in values["solver"]:
+            out.append(("solver", "viscosity_cap", COLLAPSE_VISCOSITY_CAP))
+        return out
     default("air_height", _round(UNIFORM_AIR_RATIO * ch["depth"]))
     default("cells_depth", UNIFORM_CELLS_DEPTH)
     if "viscosity_cap" not in values["solver"]:

@@ -182,13 +182,18 @@ class Scenario:
     """A transient free-surface scenario (interFoam) instead of a steady run; ``kind`` None
     (no ``[scenario]`` table) is a steady run (:mod:`fricoll.core.scenario_scene`)."""
 
-    kind: str | None = None  #: uniform
+    kind: str | None = None  #: uniform or collapse
     end_time: float | None = None  #: simulated time [s]
     max_courant: float | None = None  #: interFoam maxCo and maxAlphaCo [-]
     write_interval: float | None = None  #: simulated time between written fields [s]
     pressure_floor: float | None = None  #: floor of the effective normal stress [Pa]
     air_height: float | None = None  #: uniform: air above the suspension [m]
     cells_depth: int | None = None  #: uniform: cells across the suspension's depth
+    column_length: float | None = None  #: collapse: L0, the column's length [m]
+    cell_size: float | None = None  #: collapse: square cells [m]
+    domain_length: float | None = None  #: collapse: the bed's length from the back wall [m]
+    domain_height: float | None = None  #: collapse: bed to the top of the air [m]
+    column_bound: float | None = None  #: collapse: beta of the pressure's column bound [-]
 
     @property
     def active(self) -> bool:
@@ -446,7 +451,10 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
         "yield_stress": (_NUM, _yield_stress_check),
     },
     "channel": {
-        "slope": (_NUM, _between(0, 90, "an incline's angle to the horizontal", unit="deg")),
+        "slope": (
+            _NUM,
+            _between(0, 90, "an incline's angle to the horizontal", lo_open=False, unit="deg"),
+        ),
         "depth": (
             _NUM,
             _closed(
@@ -611,6 +619,20 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
         "cells_depth": (
             int,
             _between(4, 100_000, "cells across the suspension's depth", lo_open=False),
+        ),
+        "column_length": (_NUM, _closed(1e-4, 1e3, "the column's length L0", "m")),
+        "cell_size": (_NUM, _closed(1e-6, 10.0, "the side of the square cells", "m")),
+        "domain_length": (_NUM, _closed(1e-4, 1e4, "the bed's length from the back wall", "m")),
+        "domain_height": (_NUM, _closed(1e-4, 1e3, "the domain's height above the bed", "m")),
+        "column_bound": (
+            _NUM,
+            _closed(
+                0.0,
+                1.0,
+                "bound of the solved pressure to [beta, 1/beta] x the column's weight (0: none, "
+                "1: the weight)",
+                "",
+            ),
         ),
     },
 }
@@ -829,6 +851,8 @@ def _check_physics(
         )
     if problems:
         return
+    if values["scenario"].get("kind") == "collapse":
+        return  # a horizontal bed: no steady window (fricoll.core.scenario_scene)
     if model.closure in VISCOUS_CLOSURES:
         _check_viscous(model, chan, mat, bad)
         return
@@ -915,7 +939,9 @@ def mid_depth_coulomb_number(scene: Scene) -> float:
 
 
 def _soft_warnings(scene: Scene) -> list[str]:
-    out = []
+    out: list[str] = []
+    if scene.scenario.kind == "collapse":  # the steady-flow warnings do not apply
+        return out
     m, c = scene.material, scene.channel
     h_over_r = c.depth / m.radius
     if h_over_r < THIN_FLOW_H_OVER_R:
@@ -1137,7 +1163,9 @@ def _derived_values(scene: Scene) -> list[tuple[str, str, float, tuple[str, ...]
 def derived_problems(scene: Scene) -> list[str]:
     """A problem line for every derived number that is not finite and within
     DERIVED_MIN ... DERIVED_MAX in magnitude (0 counts as out of range: all must be positive)."""
-    problems = []
+    problems: list[str] = []
+    if scene.scenario.kind == "collapse":  # no steady flow to derive numbers from
+        return problems
     for name, unit, value, keys in _derived_values(scene):
         if math.isfinite(value) and DERIVED_MIN <= abs(value) <= DERIVED_MAX:
             continue
@@ -1160,6 +1188,8 @@ def run_problems(scene: Scene) -> list[str]:
     The analytic theory of such a scene is still computed (``fricoll theory`` warns), but a run
     validated against eq (31) would compare two different flows: see docs/scenes.md.
     """
+    if scene.scenario.kind == "collapse":  # checked against experiments, not eq (31)
+        return []
     deficit = viscous_discharge_deficit(scene)
     if not deficit > VISCOUS_DEFICIT_ERROR:
         return []

@@ -217,15 +217,17 @@ def values_dictionary(
     scene: Scene,
     values: dict[str, str],
     extra_groups: Sequence[tuple[str, tuple[str, ...]]] = (),
+    base_groups: Sequence[tuple[str, tuple[str, ...]]] | None = None,
 ) -> str:
-    """Text of ``system/sceneValues`` (``extra_groups``: more titled groups of entries)."""
+    """Text of ``system/sceneValues`` (``extra_groups``: more titled groups of entries;
+    ``base_groups``: the groups before them, the column's by default)."""
     lines = [
         foam_header("sceneValues"),
         f"// Numbers of the fricoll scene {scene.name} (scene.toml), SI units. The other",
         "// dictionaries read them with #include and $name; edit them here.",
         "",
     ]
-    groups = (*_GROUPS, *extra_groups)
+    groups = (*(_GROUPS if base_groups is None else base_groups), *extra_groups)
     listed = [k for _, keys in groups for k in keys]
     assert sorted(listed) == sorted(values), "every value belongs to one group"
     for title, keys in groups:
@@ -246,13 +248,18 @@ def write_case(
     extra_groups: Sequence[tuple[str, tuple[str, ...]]] = (),
     kind: str = "column",
     template: Path | None = None,
+    base_groups: Sequence[tuple[str, tuple[str, ...]]] | None = None,
 ) -> Path:
     """Write ``scene`` as an OpenFOAM case in ``case`` (created; must not hold another case);
     ``code`` and ``ref`` (the C++ and the analytic reference) when the caller has them;
     ``values``/``extra_groups``: the sceneValues entries of another case kind (a section);
-    ``template``: the case folder to start from (default ``foamcase/template``)."""
+    ``template``: the case folder to start from (default ``foamcase/template``);
+    ``base_groups``: the sceneValues groups of a case with no steady theory (a collapse,
+    written without ``ref``: its ``fricoll-case.json`` has no theory numbers)."""
     code = code or coded_source()
-    ref = ref or reference(scene)
+    theory = base_groups is None
+    if theory:
+        ref = ref or reference(scene)
     values = values if values is not None else case_values(scene, ref)
     template = template or foamcase_dir() / "template"
     case.mkdir(parents=True, exist_ok=True)
@@ -264,7 +271,7 @@ def write_case(
             shutil.copyfile(src, dst)
             if src.stat().st_mode & 0o111:
                 dst.chmod(0o755)
-    (case / VALUES_FILE).write_text(values_dictionary(scene, values, extra_groups))
+    (case / VALUES_FILE).write_text(values_dictionary(scene, values, extra_groups, base_groups))
     (case / CODE_FILE).write_text(code.dictionary())
     (case / "scene.toml").write_text(scene_to_toml(scene))
     meta = {
@@ -274,9 +281,15 @@ def write_case(
         "closure": scene.model.closure,
         "code_name": CODE_NAME,
         "code_sha1": code.sha1,
-        "theory_discharge_m2_s": ref.discharge,
-        "theory_bed_shear_stress_Pa": ref.bed_shear_stress,
-        "column_width_m": COLUMN_WIDTH,
+        **(
+            {
+                "theory_discharge_m2_s": ref.discharge,
+                "theory_bed_shear_stress_Pa": ref.bed_shear_stress,
+                "column_width_m": COLUMN_WIDTH,
+            }
+            if theory and ref is not None
+            else {}
+        ),
         "environment": (
             "source /opt/fricoll/OpenFOAM-v1912/etc/bashrc WM_MPLIB=SYSTEMOPENMPI "
             "WM_LABEL_SIZE=32 WM_COMPILER=Gcc WM_PRECISION_OPTION=DP"

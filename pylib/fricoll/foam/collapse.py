@@ -1,0 +1,470 @@
+"""Free-surface scenarios with interFoam: the 2-D granular column collapse.
+
+The case (``foamcase/surge/collapse``, in the layout of interFoam's damBreak tutorial): x along
+a horizontal rough bed (noSlip) from a frictionless back wall (a symmetry plane), y up; the
+column ``0 <= x <= L0``, ``0 <= y <= H0`` (``[scenario] column_length``, ``[channel] depth``)
+is released at t = 0 under air and spreads. The granular stress is the coded source of every
+fricoll case in its pressure mode (docs/model.md section 13): sigma' from the solved pressure,
+bounded by the weight of the grains above (``column_bound``), the air's hydrostatic pressure
+taken off.
+
+Scales: the free-fall time ``sqrt(H0/g)`` (the flow stops after about 3 of them, Lajeunesse,
+Monnier & Homsy 2005), the viscosity ``sqrt(g H0^3)`` (the cap is ``[solver] viscosity_cap`` of
+them, Lagree, Staron & Popinet 2011 used 100) and the shear rate ``sqrt(g/H0)`` (the floor is
+``[solver] regularization`` of it). Compared with the laws of Lajeunesse et al. (2005):
+runout dL/L0 = 1.2 a (a <= 2.3) or 1.9 a^(2/3), final height H_f/L0 = a (a <= 0.7) or a^(1/3).
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fricoll.base.errors import FricollError, SolverError
+from fricoll.base.resources import foamcase_dir
+from fricoll.core.scene import Scene
+from fricoll.foam.case import CodedSource, _num, coded_source, write_case
+from fricoll.foam.environment import FoamEnvironment
+from fricoll.foam.fields import read_field, time_dirs
+from fricoll.foam.library_cache import ensure_library
+from fricoll.foam.runner import finish_case, run_app
+from fricoll.foam.surge import (
+    AIR_DENSITY,
+    AIR_VISCOSITY,
+    ALPHA_TOLERANCE,
+    InterMonitor,
+    _bar,
+    _restore0,
+)
+
+#: default end time in free-fall times sqrt(H0/g)
+END_TIMES = 6.0
+#: frames (write times) when [scenario] write_interval is not given
+FRAMES = 60
+#: the largest time step in free-fall times (interFoam's Courant control acts below it)
+MAX_DELTA_T_TIMES = 0.01
+#: the air's kinematic viscosity, x the real air's: it damps the air's circulation, which
+#: otherwise drags the diffuse interface along the heap (docs/model.md section 13)
+AIR_VISCOSITY_FACTOR = 1000.0
+#: the face weight min(1, alpha_f/s) of the granular stress
+FRACTION_SATURATION = 0.5
+#: the shear rate of the viscosity from the cell gradient (two cells wide)
+SHEAR_RATE_STENCIL = "cell"
+#: the explicit transpose part of the stress, div(rho nu (grad U)^T): an explicit diffusion of
+#: the cross-stream components with the granular viscosity, unstable once nu dt/dx^2 >> 1 (a
+#: stiff column exploded within 4 steps); it is zero where nu is uniform
+TRANSPOSE_TERM = False
+#: a column of cells belongs to the deposit when it holds this much suspension [cells]
+FRONT_CELLS = 0.5
+#: the shipped scene whose steady column compiles a missing library
+COMPILE_SCENE = "glass-beads-water"
+#: the band around the laws of Lajeunesse et al. (2005) a run is said to agree within [-]
+LAW_BAND = 0.25
+#: the part of the run at its end over which the front's speed is measured
+STOP_TAIL = 0.1
+
+
+@dataclass(frozen=True)
+class CollapsePlan:
+    """The domain, its mesh and the time control of a collapse."""
+
+    cell: float  #: side of the square cells [m]
+    cells_x: int
+    cells_y: int
+    length: float  #: the bed, from the back wall [m]
+    height: float  #: bed to the top of the air [m]
+    column_length: float  #: L0 [m]
+    column_height: float  #: H0 [m]
+    end_time: float  #: [s]
+    write_interval: float  #: [s]
+    max_delta_t: float  #: [s]
+    delta_t: float  #: first time step [s]
+    viscosity_cap: float  #: [m^2/s]
+    shear_rate_floor: float  #: [1/s]
+    column_bound: float  #: beta [-]
+    pressure_floor: float  #: [Pa]
+
+    @property
+    def aspect_ratio(self) -> float:
+        return self.column_height / self.column_length
+
+    @property
+    def free_fall_time(self) -> float:
+        return math.sqrt(self.column_height / self._g)
+
+    _g: float = 9.81
+
+
+def plan_collapse(scene: Scene) -> CollapsePlan:
+    """The domain of ``scene``'s collapse (defaults from the loader and the module)."""
+    sc, ch = scene.scenario, scene.channel
+    assert sc.kind == "collapse" and sc.column_length and sc.cell_size
+    assert sc.domain_length and sc.domain_height and sc.column_bound is not None
+    g, h0, l0 = ch.gravity, ch.depth, sc.column_length
+    cell = sc.cell_size
+    nx = max(4, round(sc.domain_length / cell))
+    ny = max(4, round(sc.domain_height / cell))
+    tff = math.sqrt(h0 / g)
+    end = sc.end_time if sc.end_time is not None else END_TIMES * tff
+    dt_max = MAX_DELTA_T_TIMES * tff
+    return CollapsePlan(
+        cell=cell,
+        cells_x=nx,
+        cells_y=ny,
+        length=nx * cell,
+        height=ny * cell,
+        column_length=l0,
+        column_height=h0,
+        end_time=end,
+        write_interval=sc.write_interval if sc.write_interval is not None else end / FRAMES,
+        max_delta_t=dt_max,
+        delta_t=min(dt_max, 1e-3 * end),
+        viscosity_cap=scene.solver.viscosity_cap * math.sqrt(g * h0**3),
+        shear_rate_floor=scene.solver.regularization * math.sqrt(g / h0),
+        column_bound=sc.column_bound,
+        pressure_floor=sc.pressure_floor if sc.pressure_floor is not None else 0.0,
+        _g=g,
+    )
+
+
+_GROUPS = (
+    (
+        "Fluid (the air between the grains) and mixture [kg/m^3, m^2/s]",
+        ("mixtureDensity", "fluidKinematicViscosity"),
+    ),
+    (
+        "Granular stress (read by the coded source; see granularStressCode)",
+        (
+            "closure", "buoyantDensity", "particleDensity", "particleDiameter", "gravity",
+            "slope", "frictionCoefficient", "collisionalCoefficient", "muS", "mu2", "I0",
+            "closureViscosity", "yieldStress", "shearRateFloor", "viscosityCap",
+        ),
+    ),
+    (
+        "The 2-D domain [m]: x along the bed from the back wall, y up; the column",
+        (
+            "domainLength", "domainHeight", "cellSize", "cellsX", "cellsY", "columnLength",
+            "columnHeight", "boxOutside", "bedArea",
+        ),
+    ),
+    (
+        "Time control [s]: interFoam's Courant limits and maxDeltaT",
+        ("endTime", "deltaT", "writeInterval", "maxCourant", "maxDeltaT"),
+    ),
+    (
+        "Gravity [m/s^2]; air [kg/m^3, m^2/s]",
+        ("gravityNormal", "airDensity", "airKinematicViscosity"),
+    ),
+    (
+        "Pressure-based granular stress: sigma' floor [Pa], column bound beta [-], the still "
+        "air's weight [Pa/m], face weight saturation [-], shear-rate stencil",
+        (
+            "pressureFloor", "columnBound", "airWeight", "fractionSaturation",
+            "shearRateStencil", "transposeTerm",
+        ),
+    ),
+)  # fmt: skip
+
+_CLOSURE_WORDS = {
+    "frictional-collisional": "frictionalCollisional",
+    "mu-i": "muI",
+    "newtonian": "newtonian",
+    "bingham": "bingham",
+}
+
+
+def collapse_values(scene: Scene, plan: CollapsePlan) -> dict[str, str]:
+    """Every entry of the collapse's ``system/sceneValues``: OpenFOAM name -> text."""
+    m, ch, mod = scene.material, scene.channel, scene.model
+    viscous = mod.closure in ("newtonian", "bingham")
+    air_nu = AIR_VISCOSITY_FACTOR * AIR_VISCOSITY / AIR_DENSITY
+    numbers = {
+        "mixtureDensity": m.mixture_density,
+        "fluidKinematicViscosity": 0.0 if viscous else m.fluid_viscosity / m.mixture_density,
+        "buoyantDensity": m.buoyant_density,
+        "particleDensity": m.particle_density,
+        "particleDiameter": m.particle_diameter,
+        "gravity": ch.gravity,
+        "slope": 0.0,
+        "frictionCoefficient": scene.friction_coefficient,
+        "collisionalCoefficient": 1.0 / mod.A**2,
+        "muS": mod.mu_s,
+        "mu2": mod.mu_2,
+        "I0": mod.I_0,
+        "closureViscosity": mod.viscosity if viscous and mod.viscosity is not None else 0.0,
+        "yieldStress": mod.yield_stress if mod.yield_stress is not None else 0.0,
+        "shearRateFloor": plan.shear_rate_floor,
+        "viscosityCap": plan.viscosity_cap,
+        "domainLength": plan.length,
+        "domainHeight": plan.height,
+        "cellSize": plan.cell,
+        "columnLength": plan.column_length,
+        "columnHeight": plan.column_height,
+        "boxOutside": 10 * (plan.length + plan.height),
+        "bedArea": plan.cell,  # the 2-D mesh's depth: the report is per unit width
+        "endTime": plan.end_time,
+        "deltaT": plan.delta_t,
+        "writeInterval": plan.write_interval,
+        "maxCourant": scene.scenario.max_courant or 0.5,
+        "maxDeltaT": plan.max_delta_t,
+        "gravityNormal": -ch.gravity,
+        "airDensity": AIR_DENSITY,
+        "airKinematicViscosity": air_nu,
+        "pressureFloor": plan.pressure_floor,
+        "columnBound": plan.column_bound,
+        "airWeight": AIR_DENSITY * ch.gravity,
+        "fractionSaturation": FRACTION_SATURATION,
+    }
+    out = {k: _num(k, v) for k, v in numbers.items()}
+    out["cellsX"] = str(plan.cells_x)
+    out["cellsY"] = str(plan.cells_y)
+    out["closure"] = _CLOSURE_WORDS[mod.closure]
+    out["shearRateStencil"] = SHEAR_RATE_STENCIL
+    out["transposeTerm"] = "yes" if TRANSPOSE_TERM else "no"
+    return out
+
+
+def write_collapse_case(
+    scene: Scene, case: Path, plan: CollapsePlan, code: CodedSource | None = None
+) -> Path:
+    """Write the collapse of ``scene`` into ``case``."""
+    return write_case(
+        scene,
+        case,
+        code,
+        values=collapse_values(scene, plan),
+        kind="collapse",
+        template=foamcase_dir() / "surge" / "collapse",
+        base_groups=_GROUPS,
+    )
+
+
+def lajeunesse_runout(a: float) -> float:
+    """dL/L0 of Lajeunesse, Monnier & Homsy (2005): 1.2 a for a <= 2.3, 1.9 a^(2/3) above."""
+    return 1.2 * a if a <= 2.3 else 1.9 * a ** (2.0 / 3.0)
+
+
+def lajeunesse_height(a: float) -> float:
+    """H_f/L0 of Lajeunesse et al. (2005): a for a <= 0.7, a^(1/3) above."""
+    return a if a <= 0.7 else a ** (1.0 / 3.0)
+
+
+@dataclass
+class CollapseRun:
+    """A finished collapse: its case, summary, front history, deposit and frames."""
+
+    case: Path
+    summary: dict[str, Any]
+    front: dict[str, np.ndarray]
+    deposit: dict[str, np.ndarray]
+    frames: list[tuple[float, np.ndarray]]  #: (t, alpha as cells_y x cells_x)
+    plan: CollapsePlan
+    history: dict[str, np.ndarray]
+
+
+def _alpha(time_dir: Path, plan: CollapsePlan) -> np.ndarray:
+    a = read_field(time_dir / "alpha.suspension")
+    if a.size != plan.cells_x * plan.cells_y:
+        raise FricollError(f"{time_dir}: {a.size} cell values for {plan.cells_x * plan.cells_y}")
+    return a.reshape(plan.cells_y, plan.cells_x)  # blockMesh order: x fastest, then y
+
+
+def thickness(alpha: np.ndarray, plan: CollapsePlan) -> np.ndarray:
+    """The deposit's thickness in each column of cells, integral of alpha over y [m]."""
+    return np.clip(alpha, 0.0, 1.0).sum(axis=0) * plan.cell
+
+
+def front_position(alpha: np.ndarray, plan: CollapsePlan) -> float:
+    """x of the front [m]: the far edge of the last column holding FRONT_CELLS cells of
+    suspension (a thinner film is below the mesh's resolution)."""
+    th = thickness(alpha, plan)
+    cols = np.nonzero(th >= FRONT_CELLS * plan.cell)[0]
+    return float((cols.max() + 1) * plan.cell) if cols.size else 0.0
+
+
+def _initial_alpha(plan: CollapsePlan) -> np.ndarray:
+    x = (np.arange(plan.cells_x) + 0.5) * plan.cell
+    y = (np.arange(plan.cells_y) + 0.5) * plan.cell
+    return ((y[:, None] <= plan.column_height) & (x[None, :] <= plan.column_length)).astype(float)
+
+
+def evaluate_collapse(
+    scene: Scene, case: Path, plan: CollapsePlan, monitor: InterMonitor
+) -> tuple[dict[str, Any], dict[str, np.ndarray], dict[str, np.ndarray], list[Any]]:
+    """The summary, the front's history, the final deposit and the frames of a finished run."""
+    frames: list[tuple[float, np.ndarray]] = []
+    for t, d in time_dirs(case):
+        try:
+            frames.append((t, _alpha(d, plan)))
+        except (FricollError, OSError, ValueError):  # 0/: alpha set by setFields, uniform file
+            if t != 0.0:
+                raise
+            frames.append((t, _initial_alpha(plan)))
+    times = np.asarray([t for t, _ in frames])
+    x_front = np.asarray([front_position(a, plan) for _, a in frames])
+    final = frames[-1][1]
+    th = thickness(final, plan)
+    x = (np.arange(plan.cells_x) + 0.5) * plan.cell
+    l0, h0, a = plan.column_length, plan.column_height, plan.aspect_ratio
+    runout = float(x_front[-1] - l0)
+    height = float(th.max())
+    i_tail = int(np.searchsorted(times, times[-1] * (1 - STOP_TAIL)))
+    i_tail = min(i_tail, len(times) - 2) if len(times) > 1 else 0
+    dt_tail = times[-1] - times[i_tail]
+    front_speed = float((x_front[-1] - x_front[i_tail]) / dt_tail) if dt_tail > 0 else 0.0
+    v0, v1 = monitor.volumes[0], monitor.volumes[-1]
+    law_runout, law_height = lajeunesse_runout(a), lajeunesse_height(a)
+    # the time the front came within one cell of its final position
+    settled = np.nonzero(np.abs(x_front - x_front[-1]) > plan.cell)[0]
+    t_stop = float(times[settled[-1] + 1]) if settled.size and settled[-1] + 1 < len(times) else 0.0
+    summary: dict[str, Any] = {
+        "scene": scene.name,
+        "kind": "collapse",
+        "closure": scene.model.closure,
+        "completed": True,
+        "simulated_time_s": monitor.times[-1],
+        "time_steps": monitor.steps,
+        "max_courant": monitor.max_courant,
+        "mass_rel_error": (v1 - v0) / v0,
+        "alpha_min": monitor.alpha_min,
+        "alpha_max": monitor.alpha_max,
+        "cells": plan.cells_x * plan.cells_y,
+        "cell_size_m": plan.cell,
+        "initial_length_m": l0,
+        "initial_height_m": h0,
+        "aspect_ratio": a,
+        "runout_m": runout,
+        "final_length_m": float(x_front[-1]),
+        "final_height_m": height,
+        "runout_rel": runout / l0,
+        "final_height_rel": height / l0,
+        "runout_law_rel": law_runout,
+        "final_height_law_rel": law_height,
+        "runout_over_law": runout / l0 / law_runout,
+        "final_height_over_law": height / l0 / law_height,
+        "law_band": LAW_BAND,
+        "within_law_band": bool(
+            abs(runout / l0 / law_runout - 1) <= LAW_BAND
+            and abs(height / l0 / law_height - 1) <= LAW_BAND
+        ),
+        "reached_domain_end": bool(x_front.max() >= plan.length - plan.cell),
+        "front_speed_final_m_s": front_speed,
+        "front_settled_time_s": t_stop,
+        "free_fall_time_s": plan.free_fall_time,
+        "end_time_s": plan.end_time,
+        "max_delta_t_s": plan.max_delta_t,
+        "viscosity_cap_m2_s": plan.viscosity_cap,
+        "shear_rate_floor_1_s": plan.shear_rate_floor,
+        "column_bound": plan.column_bound,
+        "pressure_floor_Pa": plan.pressure_floor,
+    }
+    front = {"t_s": times, "x_front_m": x_front}
+    deposit = {"x_m": x, "thickness_m": th}
+    return summary, front, deposit, frames
+
+
+def check_bounded(monitor: InterMonitor, solve: Any, case: Path) -> None:
+    """Raise SolverError (the case kept) when alpha left [0, 1] or the Courant number 1."""
+    problems = []
+    if monitor.alpha_min < -ALPHA_TOLERANCE or monitor.alpha_max > 1 + ALPHA_TOLERANCE:
+        problems.append(
+            f"alpha.suspension reached [{monitor.alpha_min:.6g}, {monitor.alpha_max:.6g}] "
+            f"(allowed [0, 1] within {ALPHA_TOLERANCE:g})"
+        )
+    if monitor.max_courant > 1.0:
+        problems.append(f"the Courant number reached {monitor.max_courant:.3g} (> 1)")
+    if problems:
+        raise SolverError(
+            "diverged: " + "; ".join(problems), solve.command, case, solve.log, solve.tail
+        )
+
+
+def run_collapse(
+    scene: Scene,
+    case: Path,
+    env: FoamEnvironment,
+    progress: bool = False,
+    timeout_s: float | None = None,
+    notify: Callable[[str], None] | None = None,
+    collect: Callable[[Path], Path] | None = None,
+    on_solve: Callable[[], None] | None = None,
+) -> CollapseRun:
+    """Write, run and evaluate the collapse of ``scene``; SolverError keeps the case."""
+    timings: dict[str, float] = {}
+    plan = plan_collapse(scene)
+    code = coded_source()
+    t = time.perf_counter()
+    write_collapse_case(scene, case, plan, code)
+    timings["write_case_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="fricoll-column-") as tmp:
+        # a missing library is compiled by one simpleFoam iteration of a shipped scene's
+        # steady column (the collapse has none of its own)
+        from fricoll.base.resources import example_scenes
+        from fricoll.core.scene import load_scene
+
+        donor = load_scene(example_scenes()[COMPILE_SCENE])
+        column = write_case(donor, Path(tmp) / "column", code)
+        compiled = ensure_library(env, code, case, notify=notify, compile_from=column)
+    timings["library_s"] = time.perf_counter() - t
+    _restore0(case)
+    env.hand_over(case)
+    if on_solve is not None:
+        on_solve()
+    timings["blockMesh_s"] = run_app(env, "blockMesh", case).wall_time_s
+    timings["setFields_s"] = run_app(env, "setFields", case).wall_time_s
+    bar = _bar(scene.name, plan.end_time) if progress else None
+    # the blow-up guard: a flux per unit width 1e3 x L0 H0 sqrt(g H0)
+    scale = (
+        plan.column_length
+        * plan.column_height
+        * math.sqrt(scene.channel.gravity * plan.column_height)
+    )
+    monitor = InterMonitor(plan.end_time, scale, bar)
+    try:
+        solve = run_app(env, "interFoam", case, monitor=monitor, timeout_s=timeout_s)
+    finally:
+        if bar is not None:
+            bar.close()
+    timings["interFoam_s"] = solve.wall_time_s
+    if not monitor.times or monitor.times[-1] < plan.end_time * (1 - 1e-9):
+        reached = monitor.times[-1] if monitor.times else 0.0
+        raise SolverError(
+            f"interFoam stopped at t = {reached:g} s before the end time {plan.end_time:g} s",
+            solve.command,
+            case,
+            solve.log,
+            solve.tail,
+        )
+    check_bounded(monitor, solve, case)
+    local, _ = finish_case(env, case, False, collect, timings)
+    t = time.perf_counter()
+    summary, front, deposit, frames = evaluate_collapse(scene, local, plan, monitor)
+    timings["read_results_s"] = time.perf_counter() - t
+    summary.update(
+        {
+            "compiled": compiled,
+            "openfoam_version": env.version,
+            "solver_wall_time_s": timings["interFoam_s"],
+            "timings_s": timings,
+        }
+    )
+    history = {"t_s": np.asarray(monitor.times), "volume_m3": np.asarray(monitor.volumes)}
+    return CollapseRun(local, summary, front, deposit, frames, plan, history)
+
+
+def csv_bytes(columns: dict[str, np.ndarray]) -> bytes:
+    """A CSV file of equal-length columns, the header from the keys."""
+    import io
+
+    buf = io.StringIO()
+    data = np.column_stack(list(columns.values()))
+    np.savetxt(buf, data, delimiter=",", header=",".join(columns), comments="", fmt="%.12g")
+    return buf.getvalue().encode()

@@ -1,0 +1,167 @@
+"""The granular column collapse (issue 8, scenario 2): interFoam, a 2-D column of dry grains
+released on a horizontal rough bed, with the granular stress from the solved pressure.
+
+What is asserted here is the machinery (scene rules, plan, the front and deposit measures, a
+real run's conservation, bounds and outputs). The agreement with the runout laws is not: the
+shipped column runs out about twice as far as Lajeunesse et al. (2005), which docs/model.md
+section 13 reports, and the summary says so (``within_law_band``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fricoll.api import load_scene, run
+from fricoll.base.errors import SceneError
+from fricoll.core.scene import parse_scene
+from fricoll.foam.case import coded_source
+from fricoll.foam.collapse import (
+    CollapsePlan,
+    front_position,
+    lajeunesse_height,
+    lajeunesse_runout,
+    plan_collapse,
+    thickness,
+    write_collapse_case,
+)
+from fricoll.foam.environment import FoamEnvironment
+
+REPO = Path(__file__).resolve().parents[1]
+SCENE = REPO / "scenes" / "column-collapse.toml"
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _data(**scenario: object) -> dict:
+    d = tomllib.loads(SCENE.read_text())
+    d["scenario"].update(scenario)
+    return d
+
+
+@pytest.mark.parametrize(
+    ("change", "words"),
+    [
+        ({"channel": {"slope": 5.0}}, ["[channel] slope = 5.0", "horizontal bed"]),
+        ({"scenario": {"column_length": None}}, ["[scenario] column_length: missing"]),
+        ({"scenario": {"cell_size": 0.05}}, ["[scenario] cell_size = 0.05", "4 cells"]),
+        ({"scenario": {"domain_height": 0.1}}, ["[scenario] domain_height = 0.1", "under air"]),
+        ({"scenario": {"domain_length": 0.2}}, ["[scenario] domain_length = 0.2", "a bed"]),
+        ({"scenario": {"column_bound": 1.5}}, ["[scenario] column_bound = 1.5"]),
+        ({"scenario": {"cells_depth": 40}}, ["[scenario] cells_depth", "only with kind"]),
+    ],
+)
+def test_bad_collapse_scenes_are_refused_with_the_key(change: dict, words: list[str]) -> None:
+    d = tomllib.loads(SCENE.read_text())
+    for table, values in change.items():
+        for k, v in values.items():
+            if v is None:
+                del d[table][k]
+            else:
+                d[table][k] = v
+    with pytest.raises(SceneError) as err:
+        parse_scene(d, source="c.toml")
+    for w in words:
+        assert w in str(err.value)
+
+
+def test_shipped_scene_defaults_follow_the_column() -> None:
+    s = load_scene(SCENE)
+    sc, h0 = s.scenario, s.channel.depth
+    assert sc.kind == "collapse" and h0 == 0.149 and sc.column_length == 0.298
+    assert sc.cell_size == pytest.approx(min(h0, sc.column_length) / 20, rel=1e-2)
+    assert sc.domain_height > h0 and sc.domain_length > sc.column_length * (1 + 3 * 0.6)
+    assert s.solver.viscosity_cap == 100.0 and sc.column_bound == 1.0
+    plan = plan_collapse(s)
+    tff = math.sqrt(h0 / s.channel.gravity)
+    assert plan.end_time == pytest.approx(6 * tff) and plan.free_fall_time == pytest.approx(tff)
+    assert plan.viscosity_cap == pytest.approx(100 * math.sqrt(9.81 * h0**3))
+    assert plan.aspect_ratio == pytest.approx(0.5)
+    assert plan.length == pytest.approx(plan.cells_x * plan.cell)
+
+
+def test_laws_of_lajeunesse() -> None:
+    assert lajeunesse_runout(1.0) == pytest.approx(1.2)
+    assert lajeunesse_runout(8.0) == pytest.approx(1.9 * 4.0)
+    assert lajeunesse_height(0.5) == 0.5 and lajeunesse_height(8.0) == pytest.approx(2.0)
+    # the branches switch where the issue puts them (they are not continuous there)
+    assert lajeunesse_runout(2.3) == pytest.approx(2.76)
+    assert lajeunesse_runout(2.31) == pytest.approx(1.9 * 2.31 ** (2 / 3))
+    assert lajeunesse_height(0.71) == pytest.approx(0.71 ** (1 / 3))
+
+
+def _plan(nx: int, ny: int, cell: float) -> CollapsePlan:
+    return CollapsePlan(
+        cell=cell, cells_x=nx, cells_y=ny, length=nx * cell, height=ny * cell,
+        column_length=2 * cell, column_height=3 * cell, end_time=1.0, write_interval=0.1,
+        max_delta_t=0.01, delta_t=0.001, viscosity_cap=1.0, shear_rate_floor=1e-3,
+        column_bound=1.0, pressure_floor=0.0,
+    )  # fmt: skip
+
+
+def test_front_is_the_last_column_with_half_a_cell_of_grains() -> None:
+    plan = _plan(6, 4, 0.01)
+    a = np.zeros((4, 6))
+    a[:3, :2] = 1.0
+    a[0, 2] = 0.6  # half a cell and more: part of the deposit
+    a[0, 3] = 0.4  # a film below the resolution
+    np.testing.assert_allclose(thickness(a, plan), [0.03, 0.03, 0.006, 0.004, 0, 0])
+    assert front_position(a, plan) == pytest.approx(0.03)
+    assert front_position(np.zeros((4, 6)), plan) == 0.0
+
+
+def test_case_is_an_interfoam_case_with_the_same_cpp(tmp_path: Path) -> None:
+    s = load_scene(SCENE)
+    plan = plan_collapse(s)
+    case = write_collapse_case(s, tmp_path / "c", plan)
+    values = (case / "system" / "sceneValues").read_text()
+    for entry in (f"cellsX                  {plan.cells_x};", "columnBound             1.0;"):
+        assert entry in values
+    assert "backWall" in (case / "system" / "blockMeshDict").read_text()
+    code = (case / "system" / "granularStressCode").read_text()
+    assert code == coded_source().dictionary()  # one C++ text for every scene and solver
+    meta = json.loads((case / "fricoll-case.json").read_text())
+    assert meta["kind"] == "collapse" and meta["code_sha1"] == coded_source().sha1
+    assert "theory_discharge_m2_s" not in meta  # no steady theory for a collapse
+
+
+@pytest.mark.openfoam
+def test_shipped_collapse_runs_bounded_and_reports_what_it_measured(
+    foam: FoamEnvironment, tmp_path: Path
+) -> None:
+    """A real run: bounded, its outputs written, and its summary consistent with its own
+    front.csv and deposit.csv (including the flags that say it is not validated yet)."""
+    out = tmp_path / "out"
+    res = run(SCENE, out, env=foam, progress=False)
+    s = json.loads((out / "summary.json").read_text())
+    assert s == json.loads(json.dumps(res.summary))
+    assert s["completed"] and s["kind"] == "collapse"
+    assert s["simulated_time_s"] == pytest.approx(s["end_time_s"], rel=1e-9)
+    assert s["alpha_min"] > -1e-3 and s["alpha_max"] < 1 + 1e-3 and s["max_courant"] <= 1.0
+    assert s["initial_length_m"] == 0.298 and s["initial_height_m"] == 0.149
+    assert s["cells"] == res.summary["cells"] > 0 and s["time_steps"] > 10
+    front = pd.read_csv(out / "front.csv")
+    assert list(front.columns) == ["t_s", "x_front_m"]
+    assert front["t_s"].iloc[0] == 0.0
+    assert front["x_front_m"].iloc[0] == pytest.approx(0.298, abs=s["cell_size_m"])
+    assert s["runout_m"] == pytest.approx(front["x_front_m"].iloc[-1] - 0.298)
+    length = 1.2
+    assert s["reached_domain_end"] == bool(front["x_front_m"].max() >= length - s["cell_size_m"])
+    deposit = pd.read_csv(out / "deposit.csv")
+    assert list(deposit.columns) == ["x_m", "thickness_m"]
+    assert s["final_height_m"] == pytest.approx(deposit["thickness_m"].max())
+    area = float(deposit["thickness_m"].sum() * s["cell_size_m"])
+    # the grains left in the domain: the initial area less what left through the outlet
+    assert area == pytest.approx(0.298 * 0.149 * (1 + s["mass_rel_error"]), rel=1e-3)
+    ratio = s["runout_rel"] / s["runout_law_rel"]
+    assert s["runout_over_law"] == pytest.approx(ratio)
+    band = abs(ratio - 1) <= s["law_band"] and abs(s["final_height_over_law"] - 1) <= s["law_band"]
+    assert s["within_law_band"] == band
+    for name in ("final.png", "animation.gif"):
+        assert (out / name).stat().st_size > 1000
+    assert (out / "final.png").read_bytes()[:8] == PNG
