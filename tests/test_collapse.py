@@ -165,3 +165,10 @@ def test_shipped_collapse_runs_bounded_and_reports_what_it_measured(
     for name in ("final.png", "animation.gif"):
         assert (out / name).stat().st_size > 1000
     assert (out / "final.png").read_bytes()[:8] == PNG
+
+
+def test_a_steady_scene_on_a_horizontal_bed_is_refused_by_its_regime() -> None:
+    d = tomllib.loads((REPO / "scenes" / "glass-beads-water.toml").read_text())
+    d["channel"]["slope"] = 0.0
+    with pytest.raises(SceneError, match=r"slope = 0.0: allowed .*immature sliding"):
+        parse_scene(d, source="s.toml")

@@ -324,7 +324,7 @@ def test_values_outside_their_physical_bounds(
         ("material", "random_close_packing", 0.8, "[0.3, 0.7405]"),
         ("material", "random_close_packing", 1e-300, "[0.3, 0.7405]"),
         ("material", "percolation_threshold", 0.0, "[0.1, 0.7405)"),
-        ("channel", "slope", 90.0, "(0, 90) deg"),
+        ("channel", "slope", 90.0, "[0, 90) deg"),
         ("boundary_layer", "restitution", 1.5, "[0.05, 1]"),
         ("boundary_layer", "restitution", 1e-320, "[0.05, 1]"),
         ("boundary_layer", "wall_restitution", 1.0, "[0.05, 1)"),
