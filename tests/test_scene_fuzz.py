@@ -34,6 +34,7 @@ from fricoll.core.scene import (
     parse_scene,
 )
 from fricoll.foam.case import case_values
+from fricoll.foam.collapse import collapse_values, plan_collapse
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 BASES: dict[str, dict[str, Any]] = {
@@ -68,6 +69,8 @@ ZERO_WHEN_UNUSED = (
     "wallFriction",
     "slipVelocityFloor",
     "secantBlend",
+    "slope",  # the collapse's horizontal bed
+    "pressureFloor",  # the collapse's default: no floor
 )
 PER_KEY = settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
 
@@ -145,7 +148,10 @@ def _names_key(message: str, key: str) -> bool:
 
 
 def _check_case_numbers(scene: Scene) -> None:
-    entries = case_values(scene)
+    if scene.scenario.kind == "collapse":  # no steady theory: the collapse's own entries
+        entries = collapse_values(scene, plan_collapse(scene))
+    else:
+        entries = case_values(scene)
     for name, text in entries.items():
         tokens = NUMBER.findall(text)
         if re.fullmatch(NUMBER, text.strip()):  # a scalar: finite and representable
@@ -153,7 +159,10 @@ def _check_case_numbers(scene: Scene) -> None:
             assert math.isfinite(x), (name, text)
             assert (
                 MIN_MAGNITUDE <= abs(x) <= MAX_MAGNITUDE
-                or (name in ("cells", "maxIterations", "dischargeChecks") and x >= 1)
+                or (
+                    name in ("cells", "maxIterations", "dischargeChecks", "cellsX", "cellsY")
+                    and x >= 1
+                )
                 or (name in ZERO_WHEN_UNUSED and x == 0.0)
             ), (name, text)
         for tok in tokens:  # vectors and lists (downslopeGravity, initialVelocity)

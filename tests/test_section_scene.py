@@ -49,7 +49,7 @@ def test_one_d_scenes_are_unchanged() -> None:
     """No section key appears in a 1-D scene, its case values or its scene.toml."""
     for name, path in example_scenes().items():
         s = load_scene(path)
-        if s.channel.is_section:
+        if s.channel.is_section or s.scenario.kind == "collapse":  # no 1-D column to write
             continue
         assert s.solver.linearization == "newton", name
         for key in ("width", "sidewall", "wall_friction", "shape", "bank_angle", "section"):

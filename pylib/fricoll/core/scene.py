@@ -867,6 +867,11 @@ def _check_physics(
                 f"{chan.slope:g} deg is at or below {label.split(', ')[0]} = {lo:.4g} deg: "
                 "an immature sliding flow (the shear stress does not exceed the Coulomb "
                 "yield stress, no steady shear flow)"
+                + (
+                    "; a horizontal bed is for a [scenario] kind = 'collapse'"
+                    if chan.slope == 0
+                    else ""
+                )
             )
         else:
             why = (
@@ -1040,6 +1045,54 @@ _SLOPE = ("[channel] slope", "gravity")
 _FRICTION = ("[model] friction_coefficient (or [material] friction_angle)",)
 
 
+#: the largest collapse mesh fricoll writes (cells)
+MAX_COLLAPSE_CELLS = 4_000_000
+
+
+def _collapse_derived_values(scene: Scene) -> list[tuple[str, str, float, tuple[str, ...]]]:
+    """(name, unit, value, input keys) of the numbers a collapse's case uses: its densities,
+    scales (sqrt(g H0^3), sqrt(g/H0)), the cap and floor, the cell counts."""
+    m, c, s, sc = scene.material, scene.channel, scene.solver, scene.scenario
+    h0, l0 = c.depth, sc.column_length or math.nan
+    geo = ("[channel] depth", "[scenario] column_length", "cell_size")
+    out: list[tuple[str, str, float, tuple[str, ...]]] = []
+
+    def add(name: str, unit: str, fn: Any, keys: tuple[str, ...]) -> None:
+        try:
+            value = float(fn())
+        except (ArithmeticError, ValueError):
+            value = math.nan
+        out.append((name, unit, value, keys))
+
+    with np.errstate(all="ignore"), warnings_module.catch_warnings():
+        warnings_module.simplefilter("ignore")
+        add("mixture density rho", "kg/m^3", lambda: m.mixture_density, _DENSITIES)
+        add("buoyant density rho'", "kg/m^3", lambda: m.buoyant_density, _DENSITIES)
+        add("rho'/rho", "-", lambda: m.buoyant_density / m.mixture_density, _DENSITIES)
+        add(
+            "fluid kinematic viscosity mu/rho",
+            "m^2/s",
+            lambda: m.fluid_viscosity / m.mixture_density,
+            ("[material] fluid_viscosity", *_DENSITIES),
+        )
+        g = ("[channel] gravity", "[channel] depth")
+        add(
+            "viscosity cap x sqrt(g H0^3)",
+            "m^2/s",
+            lambda: s.viscosity_cap * math.sqrt(c.gravity * h0**3),
+            (*g, "[solver] viscosity_cap"),
+        )
+        add(
+            "shear-rate floor x sqrt(g/H0)",
+            "1/s",
+            lambda: s.regularization * math.sqrt(c.gravity / h0),
+            (*g, "[solver] regularization"),
+        )
+        add("free-fall time sqrt(H0/g)", "s", lambda: math.sqrt(h0 / c.gravity), g)
+        add("aspect ratio H0/L0", "-", lambda: h0 / l0, geo[:2])
+    return out
+
+
 def _derived_values(scene: Scene) -> list[tuple[str, str, float, tuple[str, ...]]]:
     """(name, unit, value, input keys that drive it) of every number the case or theory uses.
 
@@ -1164,9 +1217,12 @@ def derived_problems(scene: Scene) -> list[str]:
     """A problem line for every derived number that is not finite and within
     DERIVED_MIN ... DERIVED_MAX in magnitude (0 counts as out of range: all must be positive)."""
     problems: list[str] = []
-    if scene.scenario.kind == "collapse":  # no steady flow to derive numbers from
-        return problems
-    for name, unit, value, keys in _derived_values(scene):
+    values = (
+        _collapse_derived_values(scene)
+        if scene.scenario.kind == "collapse"  # no steady flow: the collapse's own numbers
+        else _derived_values(scene)
+    )
+    for name, unit, value, keys in values:
         if math.isfinite(value) and DERIVED_MIN <= abs(value) <= DERIVED_MAX:
             continue
         problems.append(
@@ -1175,6 +1231,15 @@ def derived_problems(scene: Scene) -> list[str]:
             f"and needs it positive; it follows from {', '.join(keys)}: move one of them "
             "towards its usual value)"
         )
+    sc = scene.scenario
+    if sc.kind == "collapse" and sc.domain_length and sc.domain_height and sc.cell_size:
+        cells = (sc.domain_length / sc.cell_size) * (sc.domain_height / sc.cell_size)
+        if not cells <= MAX_COLLAPSE_CELLS:
+            problems.append(
+                f"{scene.source}: [scenario] cell_size = {sc.cell_size:g}: allowed a value "
+                f"giving <= {MAX_COLLAPSE_CELLS:g} cells (here {cells:.3g} over domain_length "
+                f"x domain_height = {sc.domain_length:g} x {sc.domain_height:g} m)"
+            )
     return problems
 
 
