@@ -1,10 +1,12 @@
 """The granular column collapse (issue 8, scenario 2): interFoam, a 2-D column of dry grains
 released on a horizontal rough bed, with the granular stress from the solved pressure.
 
-What is asserted here is the machinery (scene rules, plan, the front and deposit measures, a
-real run's conservation, bounds and outputs). The agreement with the runout laws is not: the
-shipped column runs out about twice as far as Lajeunesse et al. (2005), which docs/model.md
-section 13 reports, and the summary says so (``within_law_band``).
+What is asserted here is the machinery (scene rules, plan, the front and deposit measures) and a
+real run's conservation, bounds, coming to rest and outputs, serial and on 2 processes. The
+agreement with the runout laws is not asserted: with Lagree et al.'s mu(I) constants the
+column runs out about 1.6 times as far as the glass beads of Lajeunesse et al. (2005), which
+docs/model.md section 13 reports (scripts/collapse-study.py), and the summary says so
+(``within_law_band``).
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import json
 import math
 import tomllib
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -74,7 +77,7 @@ def test_shipped_scene_defaults_follow_the_column() -> None:
     s = load_scene(SCENE)
     sc, h0 = s.scenario, s.channel.depth
     assert sc.kind == "collapse" and h0 == 0.149 and sc.column_length == 0.298
-    assert sc.cell_size == pytest.approx(min(h0, sc.column_length) / 20, rel=1e-2)
+    assert sc.cell_size == pytest.approx(max(h0, sc.column_length) / 40, rel=1e-2)
     assert sc.domain_height > h0 and sc.domain_length > sc.column_length * (1 + 3 * 0.6)
     assert s.solver.viscosity_cap == 100.0 and sc.column_bound == 1.0
     plan = plan_collapse(s)
@@ -83,6 +86,7 @@ def test_shipped_scene_defaults_follow_the_column() -> None:
     assert plan.viscosity_cap == pytest.approx(100 * math.sqrt(9.81 * h0**3))
     assert plan.aspect_ratio == pytest.approx(0.5)
     assert plan.length == pytest.approx(plan.cells_x * plan.cell)
+    assert plan.correctors == max(4, math.ceil(h0 / plan.cell / 5 - 1e-9))  # 20 cells: 4
 
 
 def test_laws_of_lajeunesse() -> None:
@@ -100,7 +104,7 @@ def _plan(nx: int, ny: int, cell: float) -> CollapsePlan:
         cell=cell, cells_x=nx, cells_y=ny, length=nx * cell, height=ny * cell,
         column_length=2 * cell, column_height=3 * cell, end_time=1.0, write_interval=0.1,
         max_delta_t=0.01, delta_t=0.001, viscosity_cap=1.0, shear_rate_floor=1e-3,
-        column_bound=1.0, pressure_floor=0.0,
+        column_bound=1.0, pressure_floor=0.0, correctors=4,
     )  # fmt: skip
 
 
@@ -130,19 +134,28 @@ def test_case_is_an_interfoam_case_with_the_same_cpp(tmp_path: Path) -> None:
     assert "theory_discharge_m2_s" not in meta  # no steady theory for a collapse
 
 
+@pytest.fixture(scope="module")
+def serial(foam: FoamEnvironment, tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Path]:
+    out = tmp_path_factory.mktemp("collapse") / "out"
+    return run(SCENE, out, env=foam, progress=False), out
+
+
 @pytest.mark.openfoam
 def test_shipped_collapse_runs_bounded_and_reports_what_it_measured(
-    foam: FoamEnvironment, tmp_path: Path
+    serial: tuple[Any, Path],
 ) -> None:
     """A real run: bounded, its outputs written, and its summary consistent with its own
-    front.csv and deposit.csv (including the flags that say it is not validated yet)."""
-    out = tmp_path / "out"
-    res = run(SCENE, out, env=foam, progress=False)
+    front.csv and deposit.csv."""
+    res, out = serial
     s = json.loads((out / "summary.json").read_text())
     assert s == json.loads(json.dumps(res.summary))
     assert s["completed"] and s["kind"] == "collapse"
     assert s["simulated_time_s"] == pytest.approx(s["end_time_s"], rel=1e-9)
     assert s["alpha_min"] > -1e-3 and s["alpha_max"] < 1 + 1e-3 and s["max_courant"] <= 1.0
+    assert abs(s["mass_rel_error"]) < 1e-6 and not s["reached_domain_end"]
+    # it comes to rest: the front still over the last tenth of the run
+    assert s["front_speed_final_m_s"] < 1e-2 * math.sqrt(9.81 * 0.149)
+    assert s["front_settled_time_s"] < 0.9 * s["end_time_s"]
     assert s["initial_length_m"] == 0.298 and s["initial_height_m"] == 0.149
     assert s["cells"] == res.summary["cells"] > 0 and s["time_steps"] > 10
     front = pd.read_csv(out / "front.csv")
@@ -150,9 +163,9 @@ def test_shipped_collapse_runs_bounded_and_reports_what_it_measured(
     assert front["t_s"].iloc[0] == 0.0
     assert front["x_front_m"].iloc[0] == pytest.approx(0.298, abs=s["cell_size_m"])
     assert s["runout_m"] == pytest.approx(front["x_front_m"].iloc[-1] - 0.298)
-    length = 1.2
-    assert s["reached_domain_end"] == bool(front["x_front_m"].max() >= length - s["cell_size_m"])
     deposit = pd.read_csv(out / "deposit.csv")
+    length = float(deposit["x_m"].iloc[-1] + 0.5 * s["cell_size_m"])  # the bed's end
+    assert s["reached_domain_end"] == bool(front["x_front_m"].max() >= length - s["cell_size_m"])
     assert list(deposit.columns) == ["x_m", "thickness_m"]
     assert s["final_height_m"] == pytest.approx(deposit["thickness_m"].max())
     area = float(deposit["thickness_m"].sum() * s["cell_size_m"])
@@ -172,3 +185,27 @@ def test_a_steady_scene_on_a_horizontal_bed_is_refused_by_its_regime() -> None:
     d["channel"]["slope"] = 0.0
     with pytest.raises(SceneError, match=r"slope = 0.0: allowed .*immature sliding"):
         parse_scene(d, source="s.toml")
+
+
+@pytest.mark.openfoam
+def test_parallel_collapse_gives_the_serial_deposit(
+    foam: FoamEnvironment, serial: tuple[Any, Path], tmp_path: Path
+) -> None:
+    """--parallel 2: strips along the bed, each column of cells on one processor; the same
+    front and deposit as the serial run to a cell (the decomposed linear solvers differ)."""
+    res, _ = serial
+    s1 = res.summary
+    out = tmp_path / "par"
+    s2 = run(SCENE, out, env=foam, progress=False, plot=False, parallel=2).summary
+    assert s2["parallel"] == 2 and s2["completed"]
+    assert (out / "case" / "processor1").is_dir()
+    assert abs(s2["mass_rel_error"]) < 1e-5
+    assert s2["runout_m"] == pytest.approx(s1["runout_m"], abs=2 * s1["cell_size_m"])
+    assert s2["final_height_m"] == pytest.approx(s1["final_height_m"], abs=s1["cell_size_m"])
+    d1 = pd.read_csv(_out_of(serial) / "deposit.csv")["thickness_m"].to_numpy()
+    d2 = pd.read_csv(out / "deposit.csv")["thickness_m"].to_numpy()
+    assert np.max(np.abs(d1 - d2)) < 2 * s1["cell_size_m"]
+
+
+def _out_of(serial: tuple[Any, Path]) -> Path:
+    return serial[1]

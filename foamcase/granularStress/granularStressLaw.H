@@ -489,10 +489,16 @@ struct GravityColumns
                 above += ah;
             }
         }
+        // processor (and cyclic) patches: the neighbour's values
+        w.correctBoundaryConditions();
         const vectorField& C = mesh.C().primitiveField();
         forAll(w.boundaryField(), patchi)
         {
             fvPatchScalarField& pw = w.boundaryFieldRef()[patchi];
+            if (pw.coupled())
+            {
+                continue;
+            }
             const labelUList& fc = mesh.boundary()[patchi].faceCells();
             const vectorField& Cf = mesh.boundary()[patchi].Cf();
             forAll(pw, i)

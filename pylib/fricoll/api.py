@@ -189,17 +189,12 @@ def run(
     _scene.check_runnable(sc)  # e.g. a fluid so viscous that eq (31) says nothing: no run
     if not (isinstance(parallel, int) and 1 <= parallel <= 1024):
         raise ValueError(f"parallel = {parallel!r}: allowed an integer in [1, 1024] (processes)")
-    if parallel > 1 and sc.scenario.active:
-        why = (
-            "its periodic box is one column of cells; decomposing it costs more than it saves"
-            if sc.scenario.kind == "uniform"
-            else "the column bound needs whole columns of cells on one processor, and the "
-            "collapse's decomposition is not built yet"
-        )
+    if parallel > 1 and sc.scenario.kind == "uniform":
         raise ValueError(
-            f"parallel = {parallel}: allowed 1 for the {sc.scenario.kind} scenario ({why})"
+            f"parallel = {parallel}: allowed 1 for the uniform scenario (its periodic box is "
+            "one column of cells; decomposing it costs more than it saves)"
         )
-    if parallel > 1 and not sc.channel.is_section:
+    if parallel > 1 and not sc.channel.is_section and not sc.scenario.active:
         raise ValueError(
             f"parallel = {parallel}: allowed 1 for a 1-D column (its {sc.mesh.cells} cells solve "
             "in a fraction of a second; --parallel is for cross-sections: [channel] width)"
@@ -224,7 +219,7 @@ def run(
             if sc.scenario.active:
                 summary = _run_scenario(
                     sc, case, env, results, out_path, copy, collect, progress, plot,
-                    timeout_s, notify,
+                    timeout_s, notify, parallel,
                 )  # fmt: skip
             elif sc.channel.is_section:
                 summary = _run_section(
@@ -387,13 +382,15 @@ def _run_scenario(
     plot: bool,
     timeout_s: float | None,
     notify: Callable[[str], None] | None,
+    parallel: int = 1,
 ) -> dict[str, Any]:
     """A free-surface scenario (interFoam): run, then profile.csv, history.csv, deposit.csv,
     the final state's picture and the animation into the attempt folder."""
     if sc.scenario.kind == "collapse":
         return _run_collapse(
-            sc, case, env, results, out_path, copy, collect, progress, plot, timeout_s, notify
-        )
+            sc, case, env, results, out_path, copy, collect, progress, plot, timeout_s, notify,
+            parallel,
+        )  # fmt: skip
     from fricoll.foam.column import profile_csv
     from fricoll.foam.surge import deposit_csv, history_csv, run_uniform
 
@@ -433,6 +430,7 @@ def _run_collapse(
     plot: bool,
     timeout_s: float | None,
     notify: Callable[[str], None] | None,
+    parallel: int = 1,
 ) -> dict[str, Any]:
     """The column collapse: run, then front.csv, deposit.csv, history.csv, the final state
     and the animation into the attempt folder."""
@@ -447,6 +445,7 @@ def _run_collapse(
         notify=notify,
         collect=collect,
         on_solve=_start_preload if plot else None,
+        parallel=parallel,
     )
     summary = _summary_in_out(run.summary, out_path, copy)
     results.write("front.csv", csv_bytes(run.front))

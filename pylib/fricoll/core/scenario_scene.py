@@ -38,10 +38,11 @@ UNIFORM_AIR_RATIO = 0.25
 #: the viscosity cap of a scenario, x the theory's bed viscosity: 1 to 10 x the steady maximum
 #: cost nothing in the uniform channel, 100 made the pressure matrix worse (section 13)
 SCENARIO_VISCOSITY_CAP = 10.0
-#: collapse: the cap in units of sqrt(g H0^3) (Lagree, Staron & Popinet 2011 used 100), cells
-#: across the column's smaller side, the column bound beta (1: the column's weight)
+#: collapse: the cap in units of sqrt(g H0^3) (Lagree, Staron & Popinet 2011 used 100; 10 to
+#: 300 m^2/s made no difference at H0 = 0.1 m), cells along the column's longer side, the
+#: column bound beta (1: the column's weight)
 COLLAPSE_VISCOSITY_CAP = 100.0
-COLLAPSE_CELLS = 20
+COLLAPSE_CELLS = 40
 COLLAPSE_COLUMN_BOUND = 1.0
 
 
@@ -140,7 +141,8 @@ def scenario_defaults(values: dict[str, dict[str, Any]]) -> list[tuple[str, str,
     if sc["kind"] == "collapse":
         h0, l0 = ch["depth"], sc["column_length"]
         a = h0 / l0
-        cell = sc.get("cell_size", _round(min(h0, l0) / COLLAPSE_CELLS))
+        # COLLAPSE_CELLS along the column's longer side, at least 5 across the shorter
+        cell = sc.get("cell_size", _round(min(max(h0, l0) / COLLAPSE_CELLS, min(h0, l0) / 5)))
         default("cell_size", cell)
         # Lajeunesse's runout law, tripled, and a margin: the bed the deposit can cover (the
         # shipped a = 0.5 column ran out 2.2 x the law: docs/model.md section 13)

@@ -34,7 +34,7 @@ from fricoll.foam.case import CodedSource, _num, coded_source, write_case
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.fields import read_field, time_dirs
 from fricoll.foam.library_cache import ensure_library
-from fricoll.foam.runner import finish_case, run_app
+from fricoll.foam.runner import finish_case, run_app, run_solver
 from fricoll.foam.surge import (
     AIR_DENSITY,
     AIR_VISCOSITY,
@@ -50,19 +50,37 @@ END_TIMES = 6.0
 FRAMES = 60
 #: the largest time step in free-fall times (interFoam's Courant control acts below it)
 MAX_DELTA_T_TIMES = 0.01
-#: the air's kinematic viscosity, x the real air's: it damps the air's circulation, which
-#: otherwise drags the diffuse interface along the heap (docs/model.md section 13)
-AIR_VISCOSITY_FACTOR = 1000.0
-#: the face weight min(1, alpha_f/s) of the granular stress
-FRACTION_SATURATION = 0.5
+#: the first time step, x maxDeltaT: a first step of maxDeltaT reached a Courant number of
+#: 1.14 from the column's start-up (interFoam then grows the step by 20 % at most per step)
+FIRST_STEP = 0.01
+#: the air's kinematic viscosity, x the real air's (0.18 Pa s): it damps interFoam's spurious
+#: air currents at the sloping diffuse interface, which otherwise drag the surface of the
+#: deposit (x1000 with FRACTION_SATURATION 0.5 still lost 0.03 H0 of height per 0.4 s); it also
+#: slows the collapse itself (runout at 0.4 s 1.60 against 1.85 L0): docs/model.md section 13
+AIR_VISCOSITY_FACTOR = 1.0e4
+#: the face weight min(1, alpha_f/s) of the granular stress: the diffuse surface keeps its
+#: friction from alpha = 0.2 up
+FRACTION_SATURATION = 0.2
+#: interFoam's pressure correctors: at least MIN_CORRECTORS, and one per CELLS_PER_CORRECTOR
+#: cells across the column's height (2 let the pressure in the near-rigid heap burst every
+#: ~0.07 s; with 40 cells across H0, 4 correctors let the deposit sink to H_f/L0 = 0.39 and 8
+#: gave 0.46, where 20 cells and 4 correctors gave 0.49: docs/benchmarks.md)
+MIN_CORRECTORS = 4
+CELLS_PER_CORRECTOR = 5.0
 #: the shear rate of the viscosity from the cell gradient (two cells wide)
 SHEAR_RATE_STENCIL = "cell"
-#: the explicit transpose part of the stress, div(rho nu (grad U)^T): an explicit diffusion of
-#: the cross-stream components with the granular viscosity, unstable once nu dt/dx^2 >> 1 (a
-#: stiff column exploded within 4 steps); it is zero where nu is uniform
-TRANSPOSE_TERM = False
+#: the explicit transpose part of the stress, div(rho nu (grad U)^T) (the full 2 rho nu D; it
+#: is zero where nu is uniform): kept, it made no difference to the bursts, which were the
+#: pressure correctors' (MIN_CORRECTORS)
+TRANSPOSE_TERM = True
 #: a column of cells belongs to the deposit when it holds this much suspension [cells]
 FRONT_CELLS = 0.5
+#: the blow-up guard on int alpha u dA, x L0 H0 sqrt(g H0)
+BLOW_UP_FACTOR = 10.0
+#: |volume change| above this is a run-away, unless grains reached the end of the bed (the
+#: frictional-collisional collapse lost 1.4e-2 while its grains flew at 20 m/s; the tallest
+#: mu(I) column 5.4e-4: docs/model.md section 13)
+MASS_TOLERANCE = 1e-3
 #: the shipped scene whose steady column compiles a missing library
 COMPILE_SCENE = "glass-beads-water"
 #: the band around the laws of Lajeunesse et al. (2005) a run is said to agree within [-]
@@ -90,6 +108,7 @@ class CollapsePlan:
     shear_rate_floor: float  #: [1/s]
     column_bound: float  #: beta [-]
     pressure_floor: float  #: [Pa]
+    correctors: int  #: interFoam's nCorrectors
 
     @property
     def aspect_ratio(self) -> float:
@@ -100,6 +119,11 @@ class CollapsePlan:
         return math.sqrt(self.column_height / self._g)
 
     _g: float = 9.81
+
+
+def pressure_correctors(cells_across: float) -> int:
+    """interFoam's nCorrectors for a column ``cells_across`` cells high (H0/dx)."""
+    return max(MIN_CORRECTORS, math.ceil(cells_across / CELLS_PER_CORRECTOR - 1e-9))
 
 
 def plan_collapse(scene: Scene) -> CollapsePlan:
@@ -114,6 +138,7 @@ def plan_collapse(scene: Scene) -> CollapsePlan:
     tff = math.sqrt(h0 / g)
     end = sc.end_time if sc.end_time is not None else END_TIMES * tff
     dt_max = MAX_DELTA_T_TIMES * tff
+    cap = scene.solver.viscosity_cap * math.sqrt(g * h0**3)
     return CollapsePlan(
         cell=cell,
         cells_x=nx,
@@ -125,11 +150,12 @@ def plan_collapse(scene: Scene) -> CollapsePlan:
         end_time=end,
         write_interval=sc.write_interval if sc.write_interval is not None else end / FRAMES,
         max_delta_t=dt_max,
-        delta_t=min(dt_max, 1e-3 * end),
-        viscosity_cap=scene.solver.viscosity_cap * math.sqrt(g * h0**3),
+        delta_t=FIRST_STEP * dt_max,  # the start-up (p_rgh = 0 at rest) is violent
+        viscosity_cap=cap,
         shear_rate_floor=scene.solver.regularization * math.sqrt(g / h0),
         column_bound=sc.column_bound,
         pressure_floor=sc.pressure_floor if sc.pressure_floor is not None else 0.0,
+        correctors=pressure_correctors(h0 / cell),
         _g=g,
     )
 
@@ -167,7 +193,7 @@ _GROUPS = (
         "air's weight [Pa/m], face weight saturation [-], shear-rate stencil",
         (
             "pressureFloor", "columnBound", "airWeight", "fractionSaturation",
-            "shearRateStencil", "transposeTerm",
+            "shearRateStencil", "transposeTerm", "nCorrectors",
         ),
     ),
 )  # fmt: skip
@@ -228,14 +254,19 @@ def collapse_values(scene: Scene, plan: CollapsePlan) -> dict[str, str]:
     out["closure"] = _CLOSURE_WORDS[mod.closure]
     out["shearRateStencil"] = SHEAR_RATE_STENCIL
     out["transposeTerm"] = "yes" if TRANSPOSE_TERM else "no"
+    out["nCorrectors"] = str(plan.correctors)
     return out
 
 
 def write_collapse_case(
-    scene: Scene, case: Path, plan: CollapsePlan, code: CodedSource | None = None
+    scene: Scene,
+    case: Path,
+    plan: CollapsePlan,
+    code: CodedSource | None = None,
+    parallel: int = 1,
 ) -> Path:
-    """Write the collapse of ``scene`` into ``case``."""
-    return write_case(
+    """Write the collapse of ``scene`` into ``case`` (a decomposeParDict for ``parallel``)."""
+    write_case(
         scene,
         case,
         code,
@@ -243,6 +274,24 @@ def write_collapse_case(
         kind="collapse",
         template=foamcase_dir() / "surge" / "collapse",
         base_groups=_GROUPS,
+    )
+    if parallel > 1:
+        (case / "system" / "decomposeParDict").write_text(decompose_dict(parallel))
+    return case
+
+
+def decompose_dict(n: int) -> str:
+    """``system/decomposeParDict``: ``n`` strips along the bed (method simple, x split), so
+    that every column of cells, whose weight bounds the pressure, stays on one processor."""
+    from fricoll.foam.case import foam_header
+
+    return (
+        foam_header("decomposeParDict", location="system")
+        + f"\nnumberOfSubdomains {int(n)};\n\nmethod          simple;\n\n"
+        "simpleCoeffs\n{\n"
+        f"    n           ({int(n)} 1 1);   // x along the bed: whole columns per processor\n"
+        "    delta       0.001;\n}\n\n"
+        "// ************************************************************************* //\n"
     )
 
 
@@ -364,6 +413,7 @@ def evaluate_collapse(
         "shear_rate_floor_1_s": plan.shear_rate_floor,
         "column_bound": plan.column_bound,
         "pressure_floor_Pa": plan.pressure_floor,
+        "pressure_correctors": plan.correctors,
     }
     front = {"t_s": times, "x_front_m": x_front}
     deposit = {"x_m": x, "thickness_m": th}
@@ -395,13 +445,20 @@ def run_collapse(
     notify: Callable[[str], None] | None = None,
     collect: Callable[[Path], Path] | None = None,
     on_solve: Callable[[], None] | None = None,
+    parallel: int = 1,
 ) -> CollapseRun:
-    """Write, run and evaluate the collapse of ``scene``; SolverError keeps the case."""
+    """Write, run and evaluate the collapse of ``scene`` (on ``parallel`` processes: strips
+    along the bed); SolverError keeps the case."""
     timings: dict[str, float] = {}
     plan = plan_collapse(scene)
+    if parallel > plan.cells_x // 4:
+        raise ValueError(
+            f"parallel = {parallel}: allowed at most {plan.cells_x // 4} for this collapse "
+            f"(strips along the bed of at least 4 of its {plan.cells_x} columns of cells)"
+        )
     code = coded_source()
     t = time.perf_counter()
-    write_collapse_case(scene, case, plan, code)
+    write_collapse_case(scene, case, plan, code, parallel)
     timings["write_case_s"] = time.perf_counter() - t
     t = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="fricoll-column-") as tmp:
@@ -421,15 +478,19 @@ def run_collapse(
     timings["blockMesh_s"] = run_app(env, "blockMesh", case).wall_time_s
     timings["setFields_s"] = run_app(env, "setFields", case).wall_time_s
     bar = _bar(scene.name, plan.end_time) if progress else None
-    # the blow-up guard: a flux per unit width 1e3 x L0 H0 sqrt(g H0)
-    scale = (
-        plan.column_length
-        * plan.column_height
-        * math.sqrt(scene.channel.gravity * plan.column_height)
+    # the blow-up guard: the grains' momentum per unit width (density aside), int alpha u dA,
+    # above BLOW_UP_FACTOR x L0 H0 sqrt(g H0) (free fall from H0 gives at most sqrt(2))
+    g, l0, h0 = scene.channel.gravity, plan.column_length, plan.column_height
+    scale = l0 * h0 * math.sqrt(g * h0)
+    monitor = InterMonitor(
+        plan.end_time,
+        scale,
+        bar,
+        blow_up_factor=BLOW_UP_FACTOR,
+        scale_name="the column's L0 H0 sqrt(g H0) =",
     )
-    monitor = InterMonitor(plan.end_time, scale, bar)
     try:
-        solve = run_app(env, "interFoam", case, monitor=monitor, timeout_s=timeout_s)
+        solve = run_solver(env, "interFoam", case, parallel, monitor, timeout_s, timings)
     finally:
         if bar is not None:
             bar.close()
@@ -444,15 +505,28 @@ def run_collapse(
             solve.tail,
         )
     check_bounded(monitor, solve, case)
+    if parallel > 1:  # every written time: front.csv and the animation read them all
+        timings["reconstructPar_s"] = run_app(env, "reconstructPar", case).wall_time_s
     local, _ = finish_case(env, case, False, collect, timings)
     t = time.perf_counter()
     summary, front, deposit, frames = evaluate_collapse(scene, local, plan, monitor)
     timings["read_results_s"] = time.perf_counter() - t
+    lost = summary["mass_rel_error"]
+    if abs(lost) > MASS_TOLERANCE and not summary["reached_domain_end"]:
+        raise SolverError(
+            f"ran away: the grains' volume changed by {lost:.3g} (allowed {MASS_TOLERANCE:g} "
+            "while no grains reach the end of the bed)",
+            solve.command,
+            local,
+            solve.log,
+            solve.tail,
+        )
     summary.update(
         {
             "compiled": compiled,
             "openfoam_version": env.version,
             "solver_wall_time_s": timings["interFoam_s"],
+            "parallel": parallel,
             "timings_s": timings,
         }
     )

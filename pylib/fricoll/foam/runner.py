@@ -159,6 +159,31 @@ def run_app(
     return AppRun(cmd, log, wall, last_time, text)
 
 
+def run_solver(
+    env: FoamEnvironment,
+    app: str,
+    case: Path,
+    parallel: int,
+    monitor: Monitor | None,
+    timeout_s: float | None,
+    timings: dict[str, float],
+) -> AppRun:
+    """Run the solver ``app`` on ``case``: serial, or decomposePar (its time into ``timings``)
+    then ``mpirun -np parallel app -parallel`` (the case has its decomposeParDict)."""
+    if parallel > 1:
+        timings["decomposePar_s"] = run_app(env, "decomposePar", case).wall_time_s
+        return run_app(
+            env,
+            app,
+            case,
+            args=("-parallel",),
+            monitor=monitor,
+            timeout_s=timeout_s,
+            launcher=("mpirun", "-np", str(parallel)),
+        )
+    return run_app(env, app, case, monitor=monitor, timeout_s=timeout_s)
+
+
 def _stop(proc: subprocess.Popen) -> None:
     """Terminate the application's process group (runuser and the solver) and wait."""
     try:

@@ -40,7 +40,7 @@ from fricoll.foam.column import (
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.fields import latest_time, read_field, read_points, read_vector_field
 from fricoll.foam.library_cache import ensure_library
-from fricoll.foam.runner import finish_case, run_app
+from fricoll.foam.runner import finish_case, run_app, run_solver
 from fricoll.foam.section_mesh import (
     BlockSection,
     PlanarMesh,
@@ -286,19 +286,7 @@ def run_section(
     bar = ConvergenceBar(tol, scene.solver.discharge_checks, scene.name) if progress else None
     monitor = SimpleMonitor(q_scale, tol, bar)
     try:
-        if parallel > 1:
-            timings["decomposePar_s"] = run_app(env, "decomposePar", case).wall_time_s
-            solve = run_app(
-                env,
-                "simpleFoam",
-                case,
-                args=("-parallel",),
-                monitor=monitor,
-                timeout_s=timeout_s,
-                launcher=("mpirun", "-np", str(parallel)),
-            )
-        else:
-            solve = run_app(env, "simpleFoam", case, monitor=monitor, timeout_s=timeout_s)
+        solve = run_solver(env, "simpleFoam", case, parallel, monitor, timeout_s, timings)
     finally:
         if bar is not None:
             bar.close()

@@ -210,6 +210,8 @@ class InterMonitor:
     max_courant: float = 0.0
     alpha_min: float = math.inf
     alpha_max: float = -math.inf
+    blow_up_factor: float = BLOW_UP_FACTOR  #: |q| above this x q_theory: diverged
+    scale_name: str = "the theory's"  #: what q_theory is, in the message
 
     def __call__(self, line: str) -> str | None:
         if (m := _TIME.match(line)) is not None:
@@ -226,10 +228,10 @@ class InterMonitor:
             t, q, v, a0, a1 = (float(x) for x in m.groups())
             if not all(math.isfinite(x) for x in (q, v, a0, a1)):
                 return f"diverged: at t = {t:g} s the discharge is {q} and the volume {v}"
-            if abs(q) > BLOW_UP_FACTOR * abs(self.q_theory):
+            if abs(q) > self.blow_up_factor * abs(self.q_theory):
                 return (
                     f"diverged: discharge {q:.4g} m^2/s at t = {t:g} s exceeds "
-                    f"{BLOW_UP_FACTOR:g} times the theory's {self.q_theory:.4g} m^2/s"
+                    f"{self.blow_up_factor:g} times {self.scale_name} {self.q_theory:.4g} m^2/s"
                 )
             self.times.append(t)
             self.discharges.append(q)

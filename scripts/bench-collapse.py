@@ -1,0 +1,175 @@
+#!/usr/bin/env python3
+"""Cost and mesh convergence of the granular column collapse (issue 8, scenes/column-collapse.toml).
+
+Usage: .venv/bin/python scripts/bench-collapse.py [--out DIR] [--quick]  (as root, with the
+solver account)
+
+1. **Mesh:** the shipped column (Lagree et al.'s a = 0.5) with ``[scenario] cell_size`` = L0/N
+   for N = 20, 40 (the default), 60, 80 (``--quick``: 20, 40): runout and final height against
+   the wall time, cells, time steps and pressure correctors.
+2. **--parallel:** the default mesh serial and with ``--parallel 2``, interleaved twice: the
+   wall time of interFoam (``solver_wall_time_s``) and of the whole run.
+3. **The coded stress against stock interFoam:** copies of the default run's ``case/`` re-run
+   by hand as the solver account for a fixed 100 steps of maxDeltaT (adjustTimeStep off):
+   ``coded`` as fricoll wrote it; ``stock`` with an empty system/fvOptions and the suspension's
+   nu set to 1 m^2/s (a viscous dam break), the same mesh, correctors and solvers. Wall time
+   per step = interFoam's last ``ExecutionTime`` / steps; interleaved twice.
+
+``busy`` is the machine's busy cores during each measurement (/proc/stat): 1 when only this run
+is busy. Writes ``DIR/bench-collapse.json`` and prints markdown tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import shutil
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[1]
+SCENE = REPO / "scenes" / "column-collapse.toml"
+sys.path.insert(0, str(REPO / "pylib"))
+
+
+def busy_cpu() -> tuple[float, float]:
+    """(busy jiffies, wall time) now, from /proc/stat."""
+    f = [float(x) for x in Path("/proc/stat").read_text().split("\n")[0].split()[1:]]
+    return sum(f) - f[3] - f[4], time.monotonic()
+
+
+def busy_since(t0: tuple[float, float]) -> float:
+    b1, w1 = busy_cpu()
+    return (b1 - t0[0]) / 100.0 / max(w1 - t0[1], 1e-9)
+
+
+def scene_with(out: Path, **scenario: Any) -> dict[str, Any]:
+    data = tomllib.loads(SCENE.read_text())
+    data["scenario"].update(scenario)
+    return data
+
+
+def one_run(out: Path, parallel: int = 1, **scenario: Any) -> dict[str, Any]:
+    from fricoll.api import run
+
+    t0 = busy_cpu()
+    t = time.perf_counter()
+    res = run(scene_with(out, **scenario), out, plot=False, progress=False, parallel=parallel)
+    s = res.summary
+    return {
+        "wall_s": time.perf_counter() - t,
+        "busy": busy_since(t0),
+        **{
+            k: s[k]
+            for k in (
+                "cells", "cell_size_m", "time_steps", "pressure_correctors", "runout_rel",
+                "final_height_rel", "mass_rel_error", "solver_wall_time_s", "parallel",
+            )
+        },
+    }  # fmt: skip
+
+
+def by_hand(case: Path, bashrc: str) -> dict[str, Any]:
+    """./Allclean && ./Allrun as the solver account; wall time per step of interFoam."""
+    subprocess.run(["chown", "-R", "fricoll", str(case)], check=True)
+    cmd = f"{bashrc} >/dev/null 2>&1; export FOAM_LIBBIN=/usr/lib; ./Allclean && ./Allrun"
+    t0 = busy_cpu()
+    subprocess.run(
+        ["runuser", "-u", "fricoll", "--", "bash", "-c", f"cd {case} && {cmd}"],
+        check=True, capture_output=True,
+    )  # fmt: skip
+    log = (case / "log.interFoam").read_text()
+    steps = len(re.findall(r"^Time = ", log, re.M))
+    exe = float(re.findall(r"ExecutionTime = (\S+) s", log)[-1])
+    return {"steps": steps, "execution_s": exe, "per_step_ms": 1e3 * exe / steps,
+            "busy": busy_since(t0)}  # fmt: skip
+
+
+def fixed_steps(case: Path, n: int) -> None:
+    values = case / "system" / "sceneValues"
+    text = values.read_text()
+    dt = float(re.search(r"^maxDeltaT\s+(\S+);", text, re.M).group(1))  # type: ignore[union-attr]
+    text = re.sub(r"^endTime\s+\S+;", f"endTime                 {n * dt!r};", text, flags=re.M)
+    text = re.sub(r"^deltaT\s+\S+;", f"deltaT                  {dt!r};", text, flags=re.M)
+    text = re.sub(
+        r"^writeInterval\s+\S+;", f"writeInterval           {n * dt!r};", text, flags=re.M
+    )
+    values.write_text(text)
+    control = case / "system" / "controlDict"
+    control.write_text(control.read_text().replace("adjustTimeStep  yes;", "adjustTimeStep  no;"))
+
+
+def make_stock(case: Path) -> None:
+    opts = case / "system" / "fvOptions"
+    head = opts.read_text().split("// * * *")[0]
+    opts.write_text(head + "// stock interFoam: no granular stress\n")
+    tp = case / "constant" / "transportProperties"
+    tp.write_text(tp.read_text().replace("$fluidKinematicViscosity", "1.0", 1))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default="/tmp/fricoll-bench-collapse")
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    out = Path(args.out)
+    shutil.rmtree(out, ignore_errors=True)
+    out.mkdir(parents=True)
+    l0 = tomllib.loads(SCENE.read_text())["scenario"]["column_length"]
+    res: dict[str, Any] = {"mesh": [], "parallel": [], "stock": []}
+    for n in (20, 40) if args.quick else (20, 40, 60, 80):
+        row = one_run(out / f"mesh-{n}", cell_size=round(l0 / n, 9))
+        res["mesh"].append({"cells_along_L0": n, **row})
+        print("mesh", n, row, flush=True)
+    for rep in range(2):
+        for par in (1, 2):
+            row = one_run(out / f"par{par}-{rep}", parallel=par)
+            res["parallel"].append({"repeat": rep, **row})
+            print("parallel", par, row, flush=True)
+    meta = json.loads((out / "par1-0" / "case" / "fricoll-case.json").read_text())
+    for rep in range(2):
+        for kind in ("coded", "stock"):
+            case = out / f"{kind}-{rep}"
+            shutil.copytree(out / "par1-0" / "case", case, symlinks=True)
+            fixed_steps(case, 100)
+            if kind == "stock":
+                make_stock(case)
+            row = by_hand(case, meta["environment"])
+            res["stock"].append({"repeat": rep, "kind": kind, **row})
+            print(kind, row, flush=True)
+    (out / "bench-collapse.json").write_text(json.dumps(res, indent=2) + "\n")
+    print("\n| cells along L0 | cells | cell mm | steps | correctors | dL/L0 | H_f/L0 | mass | "
+          "interFoam s | run s | busy |")  # fmt: skip
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for r in res["mesh"]:
+        print(
+            f"| {r['cells_along_L0']} | {r['cells']} | {1e3 * r['cell_size_m']:.2f} | "
+            f"{r['time_steps']} | {r['pressure_correctors']} | {r['runout_rel']:.3f} | "
+            f"{r['final_height_rel']:.3f} | {r['mass_rel_error']:.1e} | "
+            f"{r['solver_wall_time_s']:.1f} | {r['wall_s']:.1f} | {r['busy']:.2f} |"
+        )
+    print("\n| repeat | processes | interFoam s | run s | dL/L0 | H_f/L0 | busy |")
+    print("|---:|---:|---:|---:|---:|---:|---:|")
+    for r in res["parallel"]:
+        print(
+            f"| {r['repeat']} | {r['parallel']} | {r['solver_wall_time_s']:.1f} | "
+            f"{r['wall_s']:.1f} | {r['runout_rel']:.3f} | {r['final_height_rel']:.3f} | "
+            f"{r['busy']:.2f} |"
+        )
+    print("\n| repeat | case | steps | ms per step | busy |")
+    print("|---:|---|---:|---:|---:|")
+    for r in res["stock"]:
+        print(
+            f"| {r['repeat']} | {r['kind']} | {r['steps']} | {r['per_step_ms']:.2f} | "
+            f"{r['busy']:.2f} |"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
