@@ -71,6 +71,7 @@ ZERO_WHEN_UNUSED = (
     "secantBlend",
     "slope",  # the collapse's horizontal bed
     "pressureFloor",  # the collapse's default: no floor
+    "columnBound",  # 0: no bound
 )
 PER_KEY = settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
 

@@ -318,6 +318,17 @@ def _closed(lo: float, hi: float, reason: str, unit: str = "") -> _Check:
     return _between(lo, hi, reason, lo_open=False, hi_open=False, unit=unit)
 
 
+def _column_bound_check(v: float) -> tuple[str, str] | None:
+    """0 (no bound) or 1e-3 ... 1: below 1e-3 the bound 1/beta x the weight means nothing."""
+    if v == 0.0 or 1e-3 <= v <= 1.0:
+        return None
+    return (
+        "0 or [0.001, 1]",
+        "bound of the solved pressure to [beta, 1/beta] x the column's weight (0: none, 1: the "
+        "weight)",
+    )
+
+
 def _choice(options: tuple[str, ...]) -> _Check:
     return lambda v: None if v in options else (" | ".join(options), "a fixed vocabulary")
 
@@ -624,16 +635,7 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
         "cell_size": (_NUM, _closed(1e-6, 10.0, "the side of the square cells", "m")),
         "domain_length": (_NUM, _closed(1e-4, 1e4, "the bed's length from the back wall", "m")),
         "domain_height": (_NUM, _closed(1e-4, 1e3, "the domain's height above the bed", "m")),
-        "column_bound": (
-            _NUM,
-            _closed(
-                0.0,
-                1.0,
-                "bound of the solved pressure to [beta, 1/beta] x the column's weight (0: none, "
-                "1: the weight)",
-                "",
-            ),
-        ),
+        "column_bound": (_NUM, _column_bound_check),
     },
 }
 _REQUIRED = {
