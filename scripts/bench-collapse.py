@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Cost and mesh convergence of the granular column collapse (issue 8, scenes/column-collapse.toml).
 
-Usage: .venv/bin/python scripts/bench-collapse.py [--out DIR] [--quick]  (as root, with the
-solver account)
+Usage: .venv/bin/python scripts/bench-collapse.py [--out DIR] [--quick]
+       [--parts mesh,parallel,stock]  (as root, with the solver account)
 
 1. **Mesh:** the shipped column (Lagree et al.'s a = 0.5) with ``[scenario] cell_size`` = L0/N
    for N = 20, 40 (the default), 60, 80 (``--quick``: 20, 40): runout and final height against
@@ -116,23 +116,28 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="/tmp/fricoll-bench-collapse")
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--parts", default="mesh,parallel,stock", help="which parts to run")
     args = ap.parse_args()
+    parts = set(args.parts.split(","))
     out = Path(args.out)
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir(parents=True)
     l0 = tomllib.loads(SCENE.read_text())["scenario"]["column_length"]
     res: dict[str, Any] = {"mesh": [], "parallel": [], "stock": []}
-    for n in (20, 40) if args.quick else (20, 40, 60, 80):
+    for n in () if "mesh" not in parts else (20, 40) if args.quick else (20, 40, 60, 80):
         row = one_run(out / f"mesh-{n}", cell_size=round(l0 / n, 9))
         res["mesh"].append({"cells_along_L0": n, **row})
         print("mesh", n, row, flush=True)
-    for rep in range(2):
-        for par in (1, 2):
-            row = one_run(out / f"par{par}-{rep}", parallel=par)
-            res["parallel"].append({"repeat": rep, **row})
-            print("parallel", par, row, flush=True)
-    meta = json.loads((out / "par1-0" / "case" / "fricoll-case.json").read_text())
-    for rep in range(2):
+    runs = [(rep, par) for rep in range(2) for par in (1, 2)] if "parallel" in parts else []
+    if "stock" in parts and not runs:
+        runs = [(0, 1)]  # the serial run the stock cases copy
+    for rep, par in runs:
+        row = one_run(out / f"par{par}-{rep}", parallel=par)
+        res["parallel"].append({"repeat": rep, **row})
+        print("parallel", par, row, flush=True)
+    meta_file = out / "par1-0" / "case" / "fricoll-case.json"
+    meta = json.loads(meta_file.read_text()) if meta_file.exists() else {}
+    for rep in range(2 if "stock" in parts else 0):
         for kind in ("coded", "stock"):
             case = out / f"{kind}-{rep}"
             shutil.copytree(out / "par1-0" / "case", case, symlinks=True)
