@@ -177,3 +177,19 @@ def test_flatten_and_power_law_exponent():
     h = np.array([0.01, 0.02, 0.05, 0.1])
     assert analyse.power_law_exponent(h, 3.0 * h**2.5) == pytest.approx(2.5, rel=1e-12)
     assert math.isnan(analyse.power_law_exponent([0.1, 0.1], [1.0, 2.0]))
+
+
+def test_a_sweep_without_discharges_has_no_rating_curve() -> None:
+    """A collapse sweep varies channel.depth (H0) but its rows carry runouts, no discharge."""
+    import pandas as pd
+
+    df = pd.DataFrame(
+        {
+            "point": [0, 1],
+            "status": ["ok", "ok"],
+            "channel.depth": [0.149, 0.2],
+            "model.closure": ["mu-i", "mu-i"],
+            "runout_rel": [0.95, 1.4],
+        }
+    )
+    assert analyse.rating_curves(df, ["channel.depth"]) == []

@@ -68,9 +68,9 @@ def power_law_exponent(x: Any, y: Any) -> float:
 def rating_curves(df: Any, varied: list[str]) -> list[dict[str, Any]]:
     """One entry per line of the rating curve: its group, the fitted exponent of discharge in
     depth, the plane theory's exponent for its closure, and its points."""
-    if "channel.depth" not in varied:
-        return []
     col = discharge_column(df)
+    if "channel.depth" not in varied or col not in df:  # a collapse has no discharge
+        return []
     out = []
     for vals, sub in groups(ok_rows(df), group_keys(varied, "channel.depth")):
         sub = sub.sort_values("channel.depth")
