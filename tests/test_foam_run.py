@@ -218,3 +218,18 @@ def test_ctrl_c_stops_and_keeps_the_case(foam: FoamEnvironment, tmp_path: Path) 
     assert (case / "log.simpleFoam").is_file() and "Time =" in (case / "log.simpleFoam").read_text()
     assert (case / "system" / "fvOptions").is_file() and (case / "scene.toml").is_file()
     assert not (out / "summary.json").exists()
+
+
+def test_a_solver_error_shows_the_command_without_openfoams_environment(tmp_path: Path) -> None:
+    """The message names the command the user can recognise; the environment handed to
+    ``env -i`` (some 50 assignments) is counted, and kept whole on the exception."""
+    env = [f"FOAM_{i}=/opt/x{i}" for i in range(40)]
+    cmd = ["/usr/sbin/runuser", "-u", "fricoll", "--", "/usr/bin/env", "-i", "-C", "/c", *env]
+    cmd += ["interFoam", "-case", "/c"]
+    err = SolverError("diverged", cmd, tmp_path, None, "last line")
+    text = str(err)
+    assert "command: /usr/sbin/runuser -u fricoll -- /usr/bin/env -i -C /c " in text
+    assert "[40 OpenFOAM environment variables] interFoam -case /c\n" in text
+    assert "FOAM_3=" not in text and err.command == cmd
+    plain = SolverError("failed", ["simpleFoam", "-case", "/d"], tmp_path, None, "")
+    assert "command: simpleFoam -case /d\n" in str(plain)

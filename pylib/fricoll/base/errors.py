@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 
@@ -58,10 +59,30 @@ class SolverError(FricollError):
     def __str__(self) -> str:
         status = "" if self.returncode is None else f" (exit status {self.returncode})"
         return (
-            f"{self.cause}{status}\n  command: {' '.join(self.command)}\n"
+            f"{self.cause}{status}\n  command: {shown_command(self.command)}\n"
             f"  case kept at: {self.case}\n  log: {self.log}\n"
             f"  last lines of the log:\n{_indent(self.tail)}"
         )
+
+
+_ASSIGNMENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*=")
+
+
+def shown_command(command: list[str]) -> str:
+    """``command`` for a message: a run of ``NAME=value`` environment assignments (OpenFOAM's
+    environment, handed to ``env -i``: some 50 of them) shown as their count."""
+    out: list[str] = []
+    run = 0
+    for word in [*command, ""]:
+        if word and _ASSIGNMENT.match(word):
+            run += 1
+            continue
+        if run:
+            out.append(f"[{run} OpenFOAM environment variable{'s' if run > 1 else ''}]")
+            run = 0
+        if word:
+            out.append(word)
+    return " ".join(out)
 
 
 def _indent(text: str) -> str:
