@@ -145,7 +145,7 @@ def scenario_defaults(values: dict[str, dict[str, Any]]) -> list[tuple[str, str,
         cell = sc.get("cell_size", _round(min(max(h0, l0) / COLLAPSE_CELLS, min(h0, l0) / 5)))
         default("cell_size", cell)
         # Lajeunesse's runout law, tripled, and a margin: the bed the deposit can cover (the
-        # shipped a = 0.5 column ran out 2.2 x the law: docs/model.md section 13)
+        # runs of docs/model.md section 13 ran out 1.2 to 2 x the law)
         runout = 1.2 * a if a <= 2.3 else 1.9 * a ** (2.0 / 3.0)
         default("domain_length", _round(l0 * (1.0 + 3.0 * runout) + 4 * cell))
         default("domain_height", _round(1.2 * h0 + 4 * cell))

@@ -18,7 +18,6 @@ runout dL/L0 = 1.2 a (a <= 2.3) or 1.9 a^(2/3), final height H_f/L0 = a (a <= 0.
 from __future__ import annotations
 
 import math
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -33,16 +32,15 @@ from fricoll.core.scene import Scene
 from fricoll.foam.case import CodedSource, _num, coded_source, write_case
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.fields import read_field, time_dirs
-from fricoll.foam.library_cache import ensure_library
-from fricoll.foam.runner import finish_case, run_app, run_solver
-from fricoll.foam.surge import (
-    AIR_DENSITY,
-    AIR_VISCOSITY,
-    ALPHA_TOLERANCE,
+from fricoll.foam.interfoam import (
     InterMonitor,
-    _bar,
-    _restore0,
+    bound_problems,
+    common_summary,
+    run_interfoam,
+    run_summary,
 )
+from fricoll.foam.runner import finish_case, run_app
+from fricoll.foam.surge import AIR_DENSITY, AIR_VISCOSITY
 
 #: default end time in free-fall times sqrt(H0/g)
 END_TIMES = 6.0
@@ -116,9 +114,10 @@ class CollapsePlan:
 
     @property
     def free_fall_time(self) -> float:
-        return math.sqrt(self.column_height / self._g)
+        """sqrt(H0/g) [s]."""
+        return math.sqrt(self.column_height / self.gravity)
 
-    _g: float = 9.81
+    gravity: float = 9.81  #: [m/s^2]
 
 
 def pressure_correctors(cells_across: float) -> int:
@@ -156,7 +155,7 @@ def plan_collapse(scene: Scene) -> CollapsePlan:
         column_bound=sc.column_bound,
         pressure_floor=sc.pressure_floor if sc.pressure_floor is not None else 0.0,
         correctors=pressure_correctors(h0 / cell),
-        _g=g,
+        gravity=g,
     )
 
 
@@ -368,23 +367,12 @@ def evaluate_collapse(
     i_tail = min(i_tail, len(times) - 2) if len(times) > 1 else 0
     dt_tail = times[-1] - times[i_tail]
     front_speed = float((x_front[-1] - x_front[i_tail]) / dt_tail) if dt_tail > 0 else 0.0
-    v0, v1 = monitor.volumes[0], monitor.volumes[-1]
     law_runout, law_height = lajeunesse_runout(a), lajeunesse_height(a)
     # the time the front came within one cell of its final position
     settled = np.nonzero(np.abs(x_front - x_front[-1]) > plan.cell)[0]
     t_stop = float(times[settled[-1] + 1]) if settled.size and settled[-1] + 1 < len(times) else 0.0
     summary: dict[str, Any] = {
-        "scene": scene.name,
-        "kind": "collapse",
-        "closure": scene.model.closure,
-        "completed": True,
-        "simulated_time_s": monitor.times[-1],
-        "time_steps": monitor.steps,
-        "max_courant": monitor.max_courant,
-        "mass_rel_error": (v1 - v0) / v0,
-        "alpha_min": monitor.alpha_min,
-        "alpha_max": monitor.alpha_max,
-        "cells": plan.cells_x * plan.cells_y,
+        **common_summary(scene, "collapse", monitor, plan.cells_x * plan.cells_y),
         "cell_size_m": plan.cell,
         "initial_length_m": l0,
         "initial_height_m": h0,
@@ -422,15 +410,7 @@ def evaluate_collapse(
 
 def check_bounded(monitor: InterMonitor, solve: Any, case: Path) -> None:
     """Raise SolverError (the case kept) when alpha left [0, 1] or the Courant number 1."""
-    problems = []
-    if monitor.alpha_min < -ALPHA_TOLERANCE or monitor.alpha_max > 1 + ALPHA_TOLERANCE:
-        problems.append(
-            f"alpha.suspension reached [{monitor.alpha_min:.6g}, {monitor.alpha_max:.6g}] "
-            f"(allowed [0, 1] within {ALPHA_TOLERANCE:g})"
-        )
-    if monitor.max_courant > 1.0:
-        problems.append(f"the Courant number reached {monitor.max_courant:.3g} (> 1)")
-    if problems:
+    if problems := bound_problems(monitor):
         raise SolverError(
             "diverged: " + "; ".join(problems), solve.command, case, solve.log, solve.tail
         )
@@ -460,24 +440,6 @@ def run_collapse(
     t = time.perf_counter()
     write_collapse_case(scene, case, plan, code, parallel)
     timings["write_case_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="fricoll-column-") as tmp:
-        # a missing library is compiled by one simpleFoam iteration of a shipped scene's
-        # steady column (the collapse has none of its own)
-        from fricoll.base.resources import example_scenes
-        from fricoll.core.scene import load_scene
-
-        donor = load_scene(example_scenes()[COMPILE_SCENE])
-        column = write_case(donor, Path(tmp) / "column", code)
-        compiled = ensure_library(env, code, case, notify=notify, compile_from=column)
-    timings["library_s"] = time.perf_counter() - t
-    _restore0(case)
-    env.hand_over(case)
-    if on_solve is not None:
-        on_solve()
-    timings["blockMesh_s"] = run_app(env, "blockMesh", case).wall_time_s
-    timings["setFields_s"] = run_app(env, "setFields", case).wall_time_s
-    bar = _bar(scene.name, plan.end_time) if progress else None
     # the blow-up guard: the grains' momentum per unit width (density aside), int alpha u dA,
     # above BLOW_UP_FACTOR x L0 H0 sqrt(g H0) (free fall from H0 gives at most sqrt(2))
     g, l0, h0 = scene.channel.gravity, plan.column_length, plan.column_height
@@ -485,25 +447,23 @@ def run_collapse(
     monitor = InterMonitor(
         plan.end_time,
         scale,
-        bar,
         blow_up_factor=BLOW_UP_FACTOR,
         scale_name="the column's L0 H0 sqrt(g H0) =",
     )
-    try:
-        solve = run_solver(env, "interFoam", case, parallel, monitor, timeout_s, timings)
-    finally:
-        if bar is not None:
-            bar.close()
-    timings["interFoam_s"] = solve.wall_time_s
-    if not monitor.times or monitor.times[-1] < plan.end_time * (1 - 1e-9):
-        reached = monitor.times[-1] if monitor.times else 0.0
-        raise SolverError(
-            f"interFoam stopped at t = {reached:g} s before the end time {plan.end_time:g} s",
-            solve.command,
-            case,
-            solve.log,
-            solve.tail,
-        )
+    solve, compiled = run_interfoam(
+        env,
+        case,
+        code,
+        _donor_column(code),
+        monitor,
+        scene.name,
+        timings,
+        progress=progress,
+        timeout_s=timeout_s,
+        notify=notify,
+        on_solve=on_solve,
+        parallel=parallel,
+    )
     check_bounded(monitor, solve, case)
     if parallel > 1:  # every written time: front.csv and the animation read them all
         timings["reconstructPar_s"] = run_app(env, "reconstructPar", case).wall_time_s
@@ -521,17 +481,22 @@ def run_collapse(
             solve.log,
             solve.tail,
         )
-    summary.update(
-        {
-            "compiled": compiled,
-            "openfoam_version": env.version,
-            "solver_wall_time_s": timings["interFoam_s"],
-            "parallel": parallel,
-            "timings_s": timings,
-        }
-    )
+    summary.update(run_summary(compiled, env, timings, parallel=parallel))
     history = {"t_s": np.asarray(monitor.times), "volume_m3": np.asarray(monitor.volumes)}
     return CollapseRun(local, summary, front, deposit, frames, plan, history)
+
+
+def _donor_column(code: CodedSource) -> Callable[[Path], Path]:
+    """Writes, into a folder, the steady column that compiles a missing library: a shipped
+    scene's (COMPILE_SCENE), as the collapse has no steady column of its own."""
+
+    def write(tmp: Path) -> Path:
+        from fricoll.base.resources import example_scenes
+        from fricoll.core.scene import load_scene
+
+        return write_case(load_scene(example_scenes()[COMPILE_SCENE]), tmp / "column", code)
+
+    return write
 
 
 def csv_bytes(columns: dict[str, np.ndarray]) -> bytes:

@@ -18,11 +18,9 @@ last tenth of the run) and compares the final state with the analytic core.
 from __future__ import annotations
 
 import math
-import re
-import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,8 +34,14 @@ from fricoll.core.scene import Scene
 from fricoll.foam.case import CodedSource, _num, case_values, coded_source, write_case
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.fields import read_field, read_vector_field, time_dirs
-from fricoll.foam.library_cache import ensure_library
-from fricoll.foam.runner import finish_case, run_app
+from fricoll.foam.interfoam import (
+    InterMonitor,
+    bound_problems,
+    common_summary,
+    run_interfoam,
+    run_summary,
+)
+from fricoll.foam.runner import finish_case
 
 #: air above the suspension [kg/m^3, Pa s]; in a scene of scaled units (SedFoam's rho_p = 1)
 #: the air's density is AIR_DENSITY_RATIO x the mixture's instead, so it stays 1000x lighter
@@ -63,17 +67,11 @@ FRAMES = 40
 STEADY_TAIL = 0.1
 #: cells with y/h at most this count as interior (the surface is singular, as in the column)
 INTERIOR_FRACTION = 0.9
-#: a finished run is refused when alpha leaves [0, 1] by more than this, or when its discharge
-#: changed by more than DRIFT_TOLERANCE over the last STEADY_TAIL (the noisiest clean run of
-#: docs/stability.md drifted 1.3e-3 with alpha at 1.006; the shipped runs 2e-5 to 5e-5)
-ALPHA_TOLERANCE = 1e-3
+#: a finished run is refused when its discharge changed by more than DRIFT_TOLERANCE over the
+#: last STEADY_TAIL, or alpha left [0, 1] by more than ALPHA_TOLERANCE (fricoll.foam.interfoam;
+#: the noisiest clean run of docs/stability.md drifted 1.3e-3 with alpha at 1.006; the shipped
+#: runs 2e-5 to 5e-5)
 DRIFT_TOLERANCE = 1e-2
-#: |q| above this times the theory's: diverged
-BLOW_UP_FACTOR = 1e3
-
-_TIME = re.compile(r"^Time = (\S+)")
-_COURANT = re.compile(r"^Courant Number mean: \S+ max: (\S+)")
-_REPORT = re.compile(r"^fricoll: time (\S+) discharge (\S+) volume (\S+) alpha (\S+) (\S+)")
 
 
 @dataclass(frozen=True)
@@ -197,70 +195,6 @@ def write_uniform_case(
 
 
 @dataclass
-class InterMonitor:
-    """Watches interFoam's output: time, Courant number, the coded source's report."""
-
-    end_time: float
-    q_theory: float
-    bar: Any = None
-    times: list[float] = field(default_factory=list)
-    discharges: list[float] = field(default_factory=list)
-    volumes: list[float] = field(default_factory=list)
-    steps: int = 0
-    max_courant: float = 0.0
-    alpha_min: float = math.inf
-    alpha_max: float = -math.inf
-    blow_up_factor: float = BLOW_UP_FACTOR  #: |q| above this x q_theory: diverged
-    scale_name: str = "the theory's"  #: what q_theory is, in the message
-
-    def __call__(self, line: str) -> str | None:
-        if (m := _TIME.match(line)) is not None:
-            self.steps += 1
-            if self.bar is not None:
-                self.bar.n = min(float(m.group(1)), self.end_time)
-                self.bar.refresh()
-        elif (m := _COURANT.match(line)) is not None:
-            co = float(m.group(1))
-            if not math.isfinite(co):
-                return f"diverged: Courant number {m.group(1)}"
-            self.max_courant = max(self.max_courant, co)
-        elif (m := _REPORT.match(line)) is not None:
-            t, q, v, a0, a1 = (float(x) for x in m.groups())
-            if not all(math.isfinite(x) for x in (q, v, a0, a1)):
-                return f"diverged: at t = {t:g} s the discharge is {q} and the volume {v}"
-            if abs(q) > self.blow_up_factor * abs(self.q_theory):
-                return (
-                    f"diverged: discharge {q:.4g} m^2/s at t = {t:g} s exceeds "
-                    f"{self.blow_up_factor:g} times {self.scale_name} {self.q_theory:.4g} m^2/s"
-                )
-            self.times.append(t)
-            self.discharges.append(q)
-            self.volumes.append(v)
-            self.alpha_min = min(self.alpha_min, a0)
-            self.alpha_max = max(self.alpha_max, a1)
-        return None
-
-
-def _bar(label: str, end: float) -> Any:
-    """A progress bar on simulated time (on a terminal only: tqdm on stderr)."""
-    import sys
-
-    if not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-
-    return tqdm(
-        total=end,
-        desc=label,
-        unit="s",
-        leave=False,
-        dynamic_ncols=True,
-        bar_format="{desc}: {percentage:3.0f}%|{bar}| t = {n:.4g}/{total:.4g} s simulated "
-        "[{elapsed}<{remaining}]",
-    )
-
-
-@dataclass
 class SurgeRun:
     """A finished scenario run: its case, its summary numbers, its profile and history."""
 
@@ -290,48 +224,27 @@ def run_uniform(
     t = time.perf_counter()
     write_uniform_case(scene, case, plan, code, ref)
     timings["write_case_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="fricoll-column-") as tmp:
+    monitor = InterMonitor(plan.end_time, ref.discharge)
+    solve, compiled = run_interfoam(
+        env,
+        case,
+        code,
         # the library is compiled by one simpleFoam iteration of the scene's steady column
-        column = write_case(scene, Path(tmp) / "column", code, ref)
-        compiled = ensure_library(env, code, case, notify=notify, compile_from=column)
-    timings["library_s"] = time.perf_counter() - t
-    _restore0(case)
-    env.hand_over(case)
-    if on_solve is not None:
-        on_solve()
-    timings["blockMesh_s"] = run_app(env, "blockMesh", case).wall_time_s
-    timings["setFields_s"] = run_app(env, "setFields", case).wall_time_s
-    bar = _bar(scene.name, plan.end_time) if progress else None
-    monitor = InterMonitor(plan.end_time, ref.discharge, bar)
-    try:
-        solve = run_app(env, "interFoam", case, monitor=monitor, timeout_s=timeout_s)
-    finally:
-        if bar is not None:
-            bar.close()
-    timings["interFoam_s"] = solve.wall_time_s
-    if not monitor.times or monitor.times[-1] < plan.end_time * (1 - 1e-9):
-        reached = monitor.times[-1] if monitor.times else 0.0
-        raise SolverError(
-            f"interFoam stopped at t = {reached:g} s before the end time {plan.end_time:g} s",
-            solve.command,
-            case,
-            solve.log,
-            solve.tail,
-        )
+        lambda tmp: write_case(scene, tmp / "column", code, ref),
+        monitor,
+        scene.name,
+        timings,
+        progress=progress,
+        timeout_s=timeout_s,
+        notify=notify,
+        on_solve=on_solve,
+    )
     check_settled(monitor, solve, case)
     local, _ = finish_case(env, case, False, collect, timings)
     t = time.perf_counter()
     summary, profile, frames = evaluate_uniform(scene, local, plan, ref, monitor)
     timings["read_results_s"] = time.perf_counter() - t
-    summary.update(
-        {
-            "compiled": compiled,
-            "openfoam_version": env.version,
-            "solver_wall_time_s": timings["interFoam_s"],
-            "timings_s": timings,
-        }
-    )
+    summary.update(run_summary(compiled, env, timings))
     history = {
         "t_s": np.asarray(monitor.times),
         "discharge_m2_s": np.asarray(monitor.discharges),
@@ -352,14 +265,7 @@ def check_settled(monitor: InterMonitor, solve: Any, case: Path) -> None:
     the volume fraction out of its bounds, the Courant number above 1 (interFoam's own
     control lost), or a discharge still drifting (docs/stability.md: runaways at too large a
     time step 'completed' with alpha at 2-3 and the discharge off by 100-200 %)."""
-    problems = []
-    if monitor.alpha_min < -ALPHA_TOLERANCE or monitor.alpha_max > 1 + ALPHA_TOLERANCE:
-        problems.append(
-            f"alpha.suspension reached [{monitor.alpha_min:.6g}, {monitor.alpha_max:.6g}] "
-            f"(allowed [0, 1] within {ALPHA_TOLERANCE:g})"
-        )
-    if monitor.max_courant > 1.0:
-        problems.append(f"the Courant number reached {monitor.max_courant:.3g} (> 1)")
+    problems = bound_problems(monitor)
     drift = tail_drift(monitor.times, monitor.discharges)
     if not abs(drift) <= DRIFT_TOLERANCE:
         problems.append(
@@ -374,13 +280,6 @@ def check_settled(monitor: InterMonitor, solve: Any, case: Path) -> None:
             solve.log,
             solve.tail,
         )
-
-
-def _restore0(case: Path) -> None:
-    """0/ from 0.orig/ (what Allrun's restore0Dir does), before the case is handed over."""
-    import shutil
-
-    shutil.copytree(case / "0.orig", case / "0")
 
 
 def _column(case: Path, time_dir: Path, plan: UniformPlan) -> tuple[np.ndarray, np.ndarray]:
@@ -412,19 +311,8 @@ def evaluate_uniform(
     q_fields = float(np.sum(alpha * u) * plan.dy)
     q_log = monitor.discharges[-1]
     surface = float(np.sum(alpha) * plan.dy)
-    v0, v1 = monitor.volumes[0], monitor.volumes[-1]
     summary: dict[str, Any] = {
-        "scene": scene.name,
-        "kind": "uniform",
-        "closure": scene.model.closure,
-        "completed": True,
-        "simulated_time_s": monitor.times[-1],
-        "time_steps": monitor.steps,
-        "max_courant": monitor.max_courant,
-        "mass_rel_error": (v1 - v0) / v0,
-        "alpha_min": monitor.alpha_min,
-        "alpha_max": monitor.alpha_max,
-        "cells": plan.cells_x * plan.cells_y,
+        **common_summary(scene, "uniform", monitor, plan.cells_x * plan.cells_y),
         "cells_depth": plan.cells_depth,
         "discharge_foam_m2_s": q_log,
         "discharge_fields_m2_s": q_fields,

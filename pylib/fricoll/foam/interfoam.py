@@ -1,0 +1,193 @@
+"""What every interFoam scenario (``foam/surge.py``, ``foam/collapse.py``) shares: the monitor of
+interFoam's output, the progress bar on simulated time, the run from a written case to the
+solved one (library, ``0/``, blockMesh, setFields, the solver serial or parallel, its end time
+checked), the bounds a finished run must keep, and the summary keys common to every kind.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import shutil
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from fricoll.base.errors import SolverError
+from fricoll.core.scene import Scene
+from fricoll.foam.case import CodedSource
+from fricoll.foam.environment import FoamEnvironment
+from fricoll.foam.library_cache import ensure_library
+from fricoll.foam.runner import AppRun, run_app, run_solver
+
+#: a finished run is refused when alpha leaves [0, 1] by more than this, or when its Courant
+#: number went above 1 (interFoam's own control lost)
+ALPHA_TOLERANCE = 1e-3
+#: |q| above this times the theory's: diverged (a kind may pass its own factor and scale)
+BLOW_UP_FACTOR = 1e3
+
+_TIME = re.compile(r"^Time = (\S+)")
+_COURANT = re.compile(r"^Courant Number mean: \S+ max: (\S+)")
+_REPORT = re.compile(r"^fricoll: time (\S+) discharge (\S+) volume (\S+) alpha (\S+) (\S+)")
+
+
+@dataclass
+class InterMonitor:
+    """Watches interFoam's output: time, Courant number, the coded source's report."""
+
+    end_time: float
+    q_theory: float
+    bar: Any = None
+    times: list[float] = field(default_factory=list)
+    discharges: list[float] = field(default_factory=list)
+    volumes: list[float] = field(default_factory=list)
+    steps: int = 0
+    max_courant: float = 0.0
+    alpha_min: float = math.inf
+    alpha_max: float = -math.inf
+    blow_up_factor: float = BLOW_UP_FACTOR  #: |q| above this x q_theory: diverged
+    scale_name: str = "the theory's"  #: what q_theory is, in the message
+
+    def __call__(self, line: str) -> str | None:
+        if (m := _TIME.match(line)) is not None:
+            self.steps += 1
+            if self.bar is not None:
+                self.bar.n = min(float(m.group(1)), self.end_time)
+                self.bar.refresh()
+        elif (m := _COURANT.match(line)) is not None:
+            co = float(m.group(1))
+            if not math.isfinite(co):
+                return f"diverged: Courant number {m.group(1)}"
+            self.max_courant = max(self.max_courant, co)
+        elif (m := _REPORT.match(line)) is not None:
+            t, q, v, a0, a1 = (float(x) for x in m.groups())
+            if not all(math.isfinite(x) for x in (q, v, a0, a1)):
+                return f"diverged: at t = {t:g} s the discharge is {q} and the volume {v}"
+            if abs(q) > self.blow_up_factor * abs(self.q_theory):
+                return (
+                    f"diverged: discharge {q:.4g} m^2/s at t = {t:g} s exceeds "
+                    f"{self.blow_up_factor:g} times {self.scale_name} {self.q_theory:.4g} m^2/s"
+                )
+            self.times.append(t)
+            self.discharges.append(q)
+            self.volumes.append(v)
+            self.alpha_min = min(self.alpha_min, a0)
+            self.alpha_max = max(self.alpha_max, a1)
+        return None
+
+
+def progress_bar(label: str, end: float) -> Any:
+    """A progress bar on simulated time (on a terminal only: tqdm on stderr)."""
+    import sys
+
+    if not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(
+        total=end,
+        desc=label,
+        unit="s",
+        leave=False,
+        dynamic_ncols=True,
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| t = {n:.4g}/{total:.4g} s simulated "
+        "[{elapsed}<{remaining}]",
+    )
+
+
+def bound_problems(monitor: InterMonitor) -> list[str]:
+    """What a finished run broke: alpha out of [0, 1] by more than ALPHA_TOLERANCE, or the
+    Courant number above 1."""
+    problems = []
+    if monitor.alpha_min < -ALPHA_TOLERANCE or monitor.alpha_max > 1 + ALPHA_TOLERANCE:
+        problems.append(
+            f"alpha.suspension reached [{monitor.alpha_min:.6g}, {monitor.alpha_max:.6g}] "
+            f"(allowed [0, 1] within {ALPHA_TOLERANCE:g})"
+        )
+    if monitor.max_courant > 1.0:
+        problems.append(f"the Courant number reached {monitor.max_courant:.3g} (> 1)")
+    return problems
+
+
+def run_interfoam(
+    env: FoamEnvironment,
+    case: Path,
+    code: CodedSource,
+    compile_case: Callable[[Path], Path],
+    monitor: InterMonitor,
+    label: str,
+    timings: dict[str, float],
+    progress: bool = False,
+    timeout_s: float | None = None,
+    notify: Callable[[str], None] | None = None,
+    on_solve: Callable[[], None] | None = None,
+    parallel: int = 1,
+) -> tuple[AppRun, bool]:
+    """From a written case to a solved one: the library (compiled, when missing, by one
+    simpleFoam iteration of ``compile_case(tmp)``, a steady column of the same code), ``0/``
+    from ``0.orig/``, the case handed over, blockMesh, setFields and interFoam (on ``parallel``
+    processes when the case has its decomposeParDict); SolverError when it stopped before the
+    monitor's end time. Returns the solver's run and whether this call compiled."""
+    t = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="fricoll-column-") as tmp:
+        column = compile_case(Path(tmp))
+        compiled = ensure_library(env, code, case, notify=notify, compile_from=column)
+    timings["library_s"] = time.perf_counter() - t
+    shutil.copytree(case / "0.orig", case / "0")  # Allrun's restore0Dir, before the hand-over
+    env.hand_over(case)
+    if on_solve is not None:
+        on_solve()
+    timings["blockMesh_s"] = run_app(env, "blockMesh", case).wall_time_s
+    timings["setFields_s"] = run_app(env, "setFields", case).wall_time_s
+    monitor.bar = progress_bar(label, monitor.end_time) if progress else None
+    try:
+        solve = run_solver(env, "interFoam", case, parallel, monitor, timeout_s, timings)
+    finally:
+        if monitor.bar is not None:
+            monitor.bar.close()
+    timings["interFoam_s"] = solve.wall_time_s
+    end = monitor.end_time
+    if not monitor.times or monitor.times[-1] < end * (1 - 1e-9):
+        reached = monitor.times[-1] if monitor.times else 0.0
+        raise SolverError(
+            f"interFoam stopped at t = {reached:g} s before the end time {end:g} s",
+            solve.command,
+            case,
+            solve.log,
+            solve.tail,
+        )
+    return solve, compiled
+
+
+def common_summary(scene: Scene, kind: str, monitor: InterMonitor, cells: int) -> dict[str, Any]:
+    """The summary keys of every scenario kind, from its monitor."""
+    v0, v1 = monitor.volumes[0], monitor.volumes[-1]
+    return {
+        "scene": scene.name,
+        "kind": kind,
+        "closure": scene.model.closure,
+        "completed": True,
+        "simulated_time_s": monitor.times[-1],
+        "time_steps": monitor.steps,
+        "max_courant": monitor.max_courant,
+        "mass_rel_error": (v1 - v0) / v0,
+        "alpha_min": monitor.alpha_min,
+        "alpha_max": monitor.alpha_max,
+        "cells": cells,
+    }
+
+
+def run_summary(
+    compiled: bool, env: FoamEnvironment, timings: dict[str, float], **extra: Any
+) -> dict[str, Any]:
+    """The keys about the run itself, added to a kind's summary at the end."""
+    return {
+        "compiled": compiled,
+        "openfoam_version": env.version,
+        "solver_wall_time_s": timings["interFoam_s"],
+        **extra,
+        "timings_s": timings,
+    }
