@@ -1051,13 +1051,9 @@ _FRICTION = ("[model] friction_coefficient (or [material] friction_angle)",)
 MAX_COLLAPSE_CELLS = 4_000_000
 
 
-def _collapse_derived_values(scene: Scene) -> list[tuple[str, str, float, tuple[str, ...]]]:
-    """(name, unit, value, input keys) of the numbers a collapse's case uses: its densities,
-    scales (sqrt(g H0^3), sqrt(g/H0)), the cap and floor, the cell counts."""
-    m, c, s, sc = scene.material, scene.channel, scene.solver, scene.scenario
-    h0, l0 = c.depth, sc.column_length or math.nan
-    geo = ("[channel] depth", "[scenario] column_length", "cell_size")
-    out: list[tuple[str, str, float, tuple[str, ...]]] = []
+def _adder(out: list[tuple[str, str, float, tuple[str, ...]]]) -> Any:
+    """``add(name, unit, fn, keys)``: append (name, unit, fn(), keys) to ``out``, NaN when
+    ``fn`` raises an arithmetic or value error."""
 
     def add(name: str, unit: str, fn: Any, keys: tuple[str, ...]) -> None:
         try:
@@ -1066,17 +1062,34 @@ def _collapse_derived_values(scene: Scene) -> list[tuple[str, str, float, tuple[
             value = math.nan
         out.append((name, unit, value, keys))
 
+    return add
+
+
+def _add_densities(add: Any, m: Material) -> None:
+    """The material's derived numbers every case uses: rho, rho', rho'/rho, mu/rho."""
+    add("mixture density rho", "kg/m^3", lambda: m.mixture_density, _DENSITIES)
+    add("buoyant density rho'", "kg/m^3", lambda: m.buoyant_density, _DENSITIES)
+    add("rho'/rho", "-", lambda: m.buoyant_density / m.mixture_density, _DENSITIES)
+    add(
+        "fluid kinematic viscosity mu/rho",
+        "m^2/s",
+        lambda: m.fluid_viscosity / m.mixture_density,
+        ("[material] fluid_viscosity", *_DENSITIES),
+    )
+
+
+def _collapse_derived_values(scene: Scene) -> list[tuple[str, str, float, tuple[str, ...]]]:
+    """(name, unit, value, input keys) of the numbers a collapse's case uses: its densities,
+    scales (sqrt(g H0^3), sqrt(g/H0)), the cap and floor, the cell counts."""
+    m, c, s, sc = scene.material, scene.channel, scene.solver, scene.scenario
+    h0, l0 = c.depth, sc.column_length or math.nan
+    geo = ("[channel] depth", "[scenario] column_length", "cell_size")
+    out: list[tuple[str, str, float, tuple[str, ...]]] = []
+    add = _adder(out)
+
     with np.errstate(all="ignore"), warnings_module.catch_warnings():
         warnings_module.simplefilter("ignore")
-        add("mixture density rho", "kg/m^3", lambda: m.mixture_density, _DENSITIES)
-        add("buoyant density rho'", "kg/m^3", lambda: m.buoyant_density, _DENSITIES)
-        add("rho'/rho", "-", lambda: m.buoyant_density / m.mixture_density, _DENSITIES)
-        add(
-            "fluid kinematic viscosity mu/rho",
-            "m^2/s",
-            lambda: m.fluid_viscosity / m.mixture_density,
-            ("[material] fluid_viscosity", *_DENSITIES),
-        )
+        _add_densities(add, m)
         g = ("[channel] gravity", "[channel] depth")
         add(
             "viscosity cap x sqrt(g H0^3)",
@@ -1116,30 +1129,11 @@ def _derived_values(scene: Scene) -> list[tuple[str, str, float, tuple[str, ...]
     flow = (*_DENSITIES, *_SLOPE, "[material] particle_diameter", *law)
     bed = (*flow, "[channel] depth")
     out: list[tuple[str, str, float, tuple[str, ...]]] = []
-
-    def add(name: str, unit: str, fn: Any, keys: tuple[str, ...]) -> None:
-        try:
-            value = float(fn())
-        except (ArithmeticError, ValueError):
-            value = math.nan
-        out.append((name, unit, value, keys))
+    add = _adder(out)
 
     with np.errstate(all="ignore"), warnings_module.catch_warnings():
         warnings_module.simplefilter("ignore")
-        add("mixture density rho", "kg/m^3", lambda: m.mixture_density, _DENSITIES)
-        add("buoyant density rho'", "kg/m^3", lambda: m.buoyant_density, _DENSITIES)
-        add(
-            "rho'/rho",
-            "-",
-            lambda: m.buoyant_density / m.mixture_density,
-            _DENSITIES,
-        )
-        add(
-            "fluid kinematic viscosity mu/rho",
-            "m^2/s",
-            lambda: m.fluid_viscosity / m.mixture_density,
-            ("[material] fluid_viscosity", *_DENSITIES),
-        )
+        _add_densities(add, m)
         add(
             "downslope gravity g sin(theta)", "m/s^2", lambda: c.gravity * math.sin(c.theta), _SLOPE
         )
@@ -1240,7 +1234,8 @@ def derived_problems(scene: Scene) -> list[str]:
             problems.append(
                 f"{scene.source}: [scenario] cell_size = {sc.cell_size:g}: allowed a value "
                 f"giving <= {MAX_COLLAPSE_CELLS:g} cells (here {cells:.3g} over domain_length "
-                f"x domain_height = {sc.domain_length:g} x {sc.domain_height:g} m)"
+                f"x domain_height = {sc.domain_length:g} x {sc.domain_height:g} m; the defaults "
+                "of all three follow [channel] depth and [scenario] column_length)"
             )
     return problems
 

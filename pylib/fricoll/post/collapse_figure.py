@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from fricoll.core.scene import Scene
-from fricoll.post.mpl import new_figure, save
+from fricoll.post.mpl import gif_bytes, new_figure, save
 
 GIF_FRAME_MS = 100  #: display time of one frame [ms]
 
@@ -68,18 +68,6 @@ def final_state_png(run: Any, scene: Scene) -> bytes:
 
 def animation_gif(run: Any, scene: Scene) -> bytes:
     """``animation.gif``: one frame per written time, from release to the end."""
-    from PIL import Image
-
-    images = []
-    for k in range(len(run.frames)):
-        fig = new_figure(8.0, 6.0)
-        _draw(fig, run, scene, k)
-        canvas: Any = fig.canvas  # the Agg canvas of new_figure
-        canvas.draw()
-        rgba = np.asarray(canvas.buffer_rgba())
-        images.append(Image.fromarray(rgba[:, :, :3]).convert("P", palette=Image.Palette.ADAPTIVE))
-    buf = io.BytesIO()
-    images[0].save(
-        buf, format="GIF", save_all=True, append_images=images[1:], duration=GIF_FRAME_MS, loop=0
+    return gif_bytes(
+        len(run.frames), lambda fig, k: _draw(fig, run, scene, k), 8.0, 6.0, GIF_FRAME_MS
     )
-    return buf.getvalue()

@@ -44,6 +44,29 @@ def save(fig: Figure, path: Target, dpi: int = DPI) -> Target:
     return path
 
 
+def gif_bytes(frames: int, draw: Any, width_in: float, height_in: float, frame_ms: int) -> bytes:
+    """An animated GIF of ``frames`` figures of ``width_in`` x ``height_in`` inches, frame k
+    drawn by ``draw(fig, k)``, each shown ``frame_ms`` ms (assembled by Pillow)."""
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    images = []
+    for k in range(frames):
+        fig = new_figure(width_in, height_in)
+        draw(fig, k)
+        canvas: Any = fig.canvas  # the Agg canvas of new_figure
+        canvas.draw()
+        rgba = np.asarray(canvas.buffer_rgba())
+        images.append(Image.fromarray(rgba[:, :, :3]).convert("P", palette=Image.Palette.ADAPTIVE))
+    buf = io.BytesIO()
+    images[0].save(
+        buf, format="GIF", save_all=True, append_images=images[1:], duration=frame_ms, loop=0
+    )
+    return buf.getvalue()
+
+
 def readable_log_ticks(axis: Any, lo: float, hi: float) -> None:
     """Tick labels of a log ``axis`` spanning [lo, hi] that never overlap: over fewer than two
     decades, majors at 1, 2 and 5 per decade in plain numbers; minor ticks never labelled."""

@@ -16,7 +16,7 @@ import numpy as np
 
 from fricoll.core.reference import reference
 from fricoll.core.scene import Scene
-from fricoll.post.mpl import new_figure, save
+from fricoll.post.mpl import gif_bytes, new_figure, save
 
 GIF_FRAME_MS = 120  #: display time of one frame [ms]
 
@@ -73,19 +73,9 @@ def final_state_png(surge: Any, scene: Scene) -> bytes:
 
 def animation_gif(surge: Any, scene: Scene) -> bytes:
     """``animation.gif``: one frame per written time, from rest to the end."""
-    from PIL import Image
 
-    images = []
-    for k in range(len(surge.frames)):
-        fig = new_figure(9.0, 4.2)
+    def draw(fig: Any, k: int) -> None:
         ax_u, ax_q = _column_axes(fig)
         _draw(ax_u, ax_q, surge, scene, k)
-        canvas: Any = fig.canvas  # the Agg canvas of new_figure
-        canvas.draw()
-        rgba = np.asarray(canvas.buffer_rgba())
-        images.append(Image.fromarray(rgba[:, :, :3]).convert("P", palette=Image.Palette.ADAPTIVE))
-    buf = io.BytesIO()
-    images[0].save(
-        buf, format="GIF", save_all=True, append_images=images[1:], duration=GIF_FRAME_MS, loop=0
-    )
-    return buf.getvalue()
+
+    return gif_bytes(len(surge.frames), draw, 9.0, 4.2, GIF_FRAME_MS)
