@@ -200,7 +200,9 @@ def test_the_fuzzer_reaches_both_outcomes_and_every_key() -> None:
     seen: set[tuple[str | None, str]] = set()
     outcomes = {"valid": 0, "error": 0}
 
-    @settings(max_examples=600, deadline=None, suppress_health_check=list(HealthCheck))
+    # 1500: with the collapse keys (67 in all) 600 examples drew fewer than 90 % of them in
+    # about one run in six (hypothesis does not draw sampled_from uniformly)
+    @settings(max_examples=1500, deadline=None, suppress_health_check=list(HealthCheck))
     @given(variants())
     def collect(variant: tuple[dict[str, Any], str | None, str]) -> None:
         seen.add((variant[1], variant[2]))

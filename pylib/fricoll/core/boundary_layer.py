@@ -127,7 +127,10 @@ class LayerParameters:
 
     @property
     def thickness(self) -> float:
-        """delta (A23) [m]: independent of the discharge."""
+        """delta (A23) [m]: independent of the discharge; NaN where f5 of the wall vanishes
+        (a solid fraction so small that no collisional layer is defined)."""
+        if not self.f5_wall > 0:
+            return math.nan
         return (
             (self.D * self.V) ** (2 / 3)
             * (self.phi * math.sin(self.theta) / self.f5_wall) ** (2 / 3)
