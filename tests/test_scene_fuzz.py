@@ -35,6 +35,7 @@ from fricoll.core.scene import (
 )
 from fricoll.foam.case import case_values
 from fricoll.foam.collapse import collapse_values, plan_collapse
+from fricoll.foam.flume import flume_values, plan_flume
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 BASES: dict[str, dict[str, Any]] = {
@@ -63,6 +64,8 @@ MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-200, 1e200
 #: entries that are exactly 0 where the closure does not use them (the verification closures'
 #: viscosity and yield stress; the fluid viscosity under newtonian and bingham)
 ZERO_WHEN_UNUSED = (
+    "sideWallFriction",
+    "padSlope",
     "closureViscosity",
     "yieldStress",
     "fluidKinematicViscosity",
@@ -151,6 +154,8 @@ def _names_key(message: str, key: str) -> bool:
 def _check_case_numbers(scene: Scene) -> None:
     if scene.scenario.kind == "collapse":  # no steady theory: the collapse's own entries
         entries = collapse_values(scene, plan_collapse(scene))
+    elif scene.scenario.kind == "flume":  # likewise the flume's
+        entries = flume_values(scene, plan_flume(scene))
     else:
         entries = case_values(scene)
     for name, text in entries.items():
@@ -161,7 +166,16 @@ def _check_case_numbers(scene: Scene) -> None:
             assert (
                 MIN_MAGNITUDE <= abs(x) <= MAX_MAGNITUDE
                 or (
-                    name in ("cells", "maxIterations", "dischargeChecks", "cellsX", "cellsY")
+                    name
+                    in (
+                        "cells",
+                        "maxIterations",
+                        "dischargeChecks",
+                        "cellsX",
+                        "cellsY",
+                        "cellsAlong",
+                        "rows",
+                    )
                     and x >= 1
                 )
                 or (name in ZERO_WHEN_UNUSED and x == 0.0)

@@ -46,7 +46,7 @@ def test_steady_scenes_have_no_scenario_table() -> None:
 @pytest.mark.parametrize(
     ("scenario", "words"),
     [
-        ({"kind": "flume"}, ["[scenario] kind = 'flume'", "uniform"]),
+        ({"kind": "avalanche"}, ["[scenario] kind = 'avalanche'", "uniform | collapse | flume"]),
         ({"kind": "collapse"}, ["[channel] slope = 25.0", "0 with [scenario] kind = 'collapse'"]),
         ({"air_height": 0.01, "kind": None}, []),
         ({"cells_depth": 2}, ["[scenario] cells_depth = 2", "cells across"]),

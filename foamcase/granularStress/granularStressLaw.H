@@ -708,6 +708,45 @@ inline void addPressureBasedStress
     {
         eqn += fvc::div(mesh.Sf() & (coeff*dev2(T(gradUf))));
     }
+    // Width-averaged side walls of a long-section ("sideWallFriction" mu_w > 0,
+    // "channelWidth" W): the two walls' Coulomb stress mu_w sigma' (the lateral
+    // effective stress taken equal to sigma') over their area 2/W per unit
+    // volume, against the velocity: the force density
+    // -(2 mu_w sigma'/W) U/sqrt(|U|^2 + uR^2), uR = "sideWallVelocityFloor",
+    // implicit through its secant coefficient. 0 (the default) adds nothing.
+    const scalar muWall = dict.getOrDefault<scalar>("sideWallFriction", 0);
+    if (!(muWall >= 0))
+    {
+        FatalIOErrorInFunction(dict)
+            << "entry 'sideWallFriction' = " << muWall << " must be >= 0"
+            << exit(FatalIOError);
+    }
+    if (muWall > 0)
+    {
+        const scalar width = dict.get<scalar>("channelWidth");
+        const scalar uR = dict.get<scalar>("sideWallVelocityFloor");
+        if (!(width > 0 && uR > 0))
+        {
+            FatalIOErrorInFunction(dict)
+                << "entries 'channelWidth' = " << width
+                << " and 'sideWallVelocityFloor' = " << uR << " must be > 0"
+                << exit(FatalIOError);
+        }
+        const volScalarField sigC(fvc::average(sigf));
+        volScalarField::Internal wallCoeff
+        (
+            IOobject("fricollSideWallCoeff", mesh.time().timeName(), mesh),
+            mesh,
+            dimensionedScalar(rho.dimensions()/dimTime, Zero)
+        );
+        const scalar perRho = dynamic ? 1.0 : 1.0/law.rho;
+        forAll(wallCoeff, celli)
+        {
+            wallCoeff[celli] = perRho*2*muWall*sigC[celli]
+               /(width*Foam::sqrt(magSqr(U[celli]) + uR*uR));
+        }
+        eqn -= fvm::Sp(wallCoeff, U);
+    }
     if (mag(gDown) > 0)
     {
         volVectorField::Internal force
@@ -718,6 +757,63 @@ inline void addPressureBasedStress
         );
         force.field() = (rho.value()*alpha.primitiveField())*gDown;
         eqn += force;
+    }
+
+    // A long-section unrolled along a bed whose slope varies ("bedSlopeX" [m]
+    // increasing, "bedSlopeAngle" [deg], theta(x) piecewise linear, constant
+    // beyond the ends): the box's own gravity (constant/g) is the normal
+    // component g cos(boxSlope); the suspension gets the rest of its weight
+    // as a body force alpha rho g (sin(theta) e_x - (cos(theta) - cos(boxSlope))
+    // e_y), as downslopeGravity does for a single slope (the air gets none).
+    if (dict.found("bedSlopeX"))
+    {
+        const scalarList xs(dict.get<scalarList>("bedSlopeX"));
+        const scalarList ths(dict.get<scalarList>("bedSlopeAngle"));
+        const scalar gBed = dict.get<scalar>("bedGravity");
+        const scalar thBox = degToRad(dict.get<scalar>("boxSlope"));
+        bool ok = (xs.size() >= 1 && xs.size() == ths.size());
+        for (label i = 1; ok && i < xs.size(); ++i)
+        {
+            ok = (xs[i] > xs[i - 1]);
+        }
+        if (!ok)
+        {
+            FatalIOErrorInFunction(dict)
+                << "entries 'bedSlopeX' " << xs << " and 'bedSlopeAngle' " << ths
+                << ": equal lengths, at least one point, x increasing"
+                << exit(FatalIOError);
+        }
+        volVectorField::Internal weight
+        (
+            IOobject("fricollBedWeight", mesh.time().timeName(), mesh),
+            mesh,
+            dimensionedVector(rho.dimensions()*dimAcceleration, Zero)
+        );
+        const vectorField& C = mesh.C().primitiveField();
+        const scalarField& a = alpha.primitiveField();
+        forAll(weight, celli)
+        {
+            const scalar x = C[celli].x();
+            scalar th = ths[0];
+            if (x >= xs.last())
+            {
+                th = ths.last();
+            }
+            else if (x > xs[0])
+            {
+                label i = 1;
+                while (xs[i] < x)
+                {
+                    ++i;
+                }
+                const scalar f = (x - xs[i - 1])/(xs[i] - xs[i - 1]);
+                th = ths[i - 1] + f*(ths[i] - ths[i - 1]);
+            }
+            const scalar t = degToRad(th);
+            weight[celli] = (rho.value()*a[celli]*gBed)
+               *vector(Foam::sin(t), -(Foam::cos(t) - Foam::cos(thBox)), 0);
+        }
+        eqn += weight;
     }
 
     writtenField(mesh, "nuGranular", dimViscosity) = fvc::average(nuS);

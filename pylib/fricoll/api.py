@@ -386,6 +386,11 @@ def _run_scenario(
 ) -> dict[str, Any]:
     """A free-surface scenario (interFoam): run, then profile.csv, history.csv, deposit.csv,
     the final state's picture and the animation into the attempt folder."""
+    if sc.scenario.kind == "flume":
+        return _run_flume(
+            sc, case, env, results, out_path, copy, collect, progress, plot, timeout_s, notify,
+            parallel,
+        )  # fmt: skip
     if sc.scenario.kind == "collapse":
         return _run_collapse(
             sc, case, env, results, out_path, copy, collect, progress, plot, timeout_s, notify,
@@ -453,6 +458,51 @@ def _run_collapse(
     results.write("history.csv", csv_bytes(run.history))
     if plot:
         from fricoll.post.collapse_figure import animation_gif, final_state_png
+
+        summary["final_png"] = str(out_path / "final.png")
+        results.write("final.png", final_state_png(run, sc))
+        summary["animation_gif"] = str(out_path / "animation.gif")
+        results.write("animation.gif", animation_gif(run, sc))
+    return summary
+
+
+def _run_flume(
+    sc: Scene,
+    case: Path,
+    env: Any,
+    results: ResultsDir,
+    out_path: Path,
+    copy: Path,
+    collect: Callable[[Path], Path],
+    progress: bool,
+    plot: bool,
+    timeout_s: float | None,
+    notify: Callable[[str], None] | None,
+    parallel: int = 1,
+) -> dict[str, Any]:
+    """The flume surge: run, then front.csv, deposit.csv, gauges.csv, history.csv, the final
+    state and the animation into the attempt folder."""
+    from fricoll.foam.collapse import csv_bytes
+    from fricoll.foam.flume import run_flume
+
+    run = run_flume(
+        sc,
+        case,
+        env,
+        progress=progress,
+        timeout_s=timeout_s,
+        notify=notify,
+        collect=collect,
+        on_solve=_start_preload if plot else None,
+        parallel=parallel,
+    )
+    summary = _summary_in_out(run.summary, out_path, copy)
+    results.write("front.csv", csv_bytes(run.front))
+    results.write("deposit.csv", csv_bytes(run.deposit))
+    results.write("gauges.csv", csv_bytes(run.gauges))
+    results.write("history.csv", csv_bytes(run.history))
+    if plot:
+        from fricoll.post.flume_figure import animation_gif, final_state_png
 
         summary["final_png"] = str(out_path / "final.png")
         results.write("final.png", final_state_png(run, sc))

@@ -41,7 +41,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(dumps(summary))
     elif summary.get("kind") == "section":
         _print_section(scene.name, summary, out, args.no_plot)
-    elif summary.get("kind") in ("uniform", "collapse"):
+    elif summary.get("kind") in ("uniform", "collapse", "flume"):
         _print_scenario(scene.name, summary, out, args.no_plot)
     else:
         print(
@@ -87,6 +87,9 @@ def _print_scenario(name: str, summary: dict[str, object], out: Path, no_plot: b
     s: dict[str, Any] = dict(summary)
     if s.get("kind") == "collapse":
         _print_collapse(name, s, out, no_plot)
+        return
+    if s.get("kind") == "flume":
+        _print_flume(name, s, out, no_plot)
         return
     print(
         f"{name}: uniform free-surface scenario, {s['simulated_time_s']:.4g} s simulated in "
@@ -233,3 +236,35 @@ def _command_word(argv: list[str] | None) -> str | None:
 
     words = sys.argv[1:] if argv is None else argv
     return next((w for w in words if not w.startswith("-")), None)
+
+
+def _print_flume(name: str, s: dict[str, Any], out: Path, no_plot: bool) -> None:
+    print(
+        f"{name}: debris-flow surge, {s['release_volume_m3']:.3g} m^3 down "
+        f"{s['channel_length_m']:g} m at {s['slope_deg']:g} deg onto a "
+        f"{s['pad_slope_deg']:g} deg pad, "
+        f"{s['simulated_time_s']:.4g} s simulated in {s['time_steps']} time steps on "
+        f"{s['cells']} cells, {s['wall_time_s']:.1f} s (compiled: {s['compiled']}, max Courant "
+        f"{s['max_courant']:.3g})"
+    )
+    arrivals = ", ".join(
+        f"{g:g} m: " + (f"{t:.2f} s" if t is not None else "not reached")
+        for g, t in zip(s["gauges_m"], s["front_arrival_s"], strict=True)
+    )
+    speed = s["front_speed_m_s"]
+    print(
+        f"  front arrival {arrivals}; front speed "
+        + (f"{speed:.3g} m/s" if speed is not None else "n/a (fewer than two gauges reached)")
+    )
+    print(
+        f"  runout on the pad {s['runout_m']:.3g} m beyond the slope break, deposit on the pad "
+        f"{s['deposit_on_pad_m3']:.3g} m^3 (max {s['deposit_max_thickness_on_pad_m']:.3g} m "
+        f"thick); suspension volume change {s['mass_rel_error']:.2e}"
+    )
+    if s["reached_domain_end"]:
+        print("  note: grains reached the outlet at the pad's end: raise [scenario] pad_length")
+    pictures = "" if no_plot else ", final.png, animation.gif"
+    print(
+        f"  results in {out}/ (case/, front.csv, deposit.csv, gauges.csv, history.csv, "
+        f"summary.json{pictures})"
+    )

@@ -21,12 +21,32 @@ from __future__ import annotations
 import math
 from typing import Any
 
-SCENARIO_KINDS = ("uniform", "collapse")
+SCENARIO_KINDS = ("uniform", "collapse", "flume")
 #: keys each kind takes besides the common ones
 KIND_KEYS = {
     "uniform": ("air_height", "cells_depth"),
     "collapse": ("column_length", "cell_size", "domain_length", "domain_height", "column_bound"),
-}
+    "flume": (
+        "channel_length", "pad_slope", "pad_length", "bend_radius", "release_length", "gauges",
+        "cell_size", "cell_height", "fine_height", "domain_height",
+    ),
+}  # fmt: skip
+#: flume: the USGS debris-flow flume (Iverson et al.): a 95 m channel, a runout pad at 2 deg
+#: (26 m long; 30 m modelled so that a long deposit stays on the bed), the gauges at 32, 66 and
+#: 90 m from the gate, a head box about 6 m long behind the gate
+FLUME_CHANNEL_LENGTH = 95.0
+FLUME_PAD_SLOPE = 2.0
+FLUME_PAD_LENGTH = 30.0
+FLUME_GAUGES = (32.0, 66.0, 90.0)
+FLUME_RELEASE_LENGTH = 6.0
+#: flume mesh defaults, x the release thickness h_g ([channel] depth): the bed cells' height,
+#: the uniform layer above the bed (graded cells above it), the domain's height
+FLUME_CELL_HEIGHT = 1.0 / 128.0
+FLUME_ASPECT = 10.0  #: cell_size / cell_height: long cells along a shallow flow
+FLUME_FINE_HEIGHT = 0.2
+FLUME_DOMAIN_HEIGHT = 1.25
+#: the bend's radius, x domain_height (its top must keep a radius of its own)
+FLUME_BEND_RADIUS = 2.5
 COMMON_KEYS = ("kind", "end_time", "max_courant", "write_interval", "pressure_floor")
 #: interFoam's Courant limit for the momentum and the interface (its tutorials use 0.5-1)
 DEFAULT_MAX_COURANT = 0.5
@@ -115,15 +135,118 @@ def check_scenario(values: dict[str, dict[str, Any]], source: str, problems: lis
                 f"> [scenario] column_length = {l0:g} m",
                 "the column needs a bed to spread on",
             )
+    if kind == "flume":
+        _check_flume(sc, ch, bad, problems, source)
+    walls = ("width", "wall_friction") if kind == "flume" else ()
     for key in ("width", "section", "sidewall", "wall_friction", "shape", "bank_angle"):
-        if key in ch:
+        if key in ch and key not in walls:
             bad(
                 f"[channel] {key}",
                 ch[key],
                 "no cross-section keys in a scenario",
                 f"a {kind} scenario is a long-section (x along the bed, y normal to it), "
-                "infinitely wide",
+                + (
+                    "its sidewalls width-averaged from [channel] width and wall_friction"
+                    if kind == "flume"
+                    else "infinitely wide"
+                ),
             )
+
+
+def bend_setback(radius: float, slope: float, pad_slope: float) -> float:
+    """Distance from the nominal slope break to either end of the bend [m]: R tan(dtheta/2)."""
+    return radius * math.tan(math.radians(slope - pad_slope) / 2.0)
+
+
+def _check_flume(
+    sc: dict[str, Any], ch: dict[str, Any], bad: Any, problems: list[str], source: str
+) -> None:
+    """The flume's geometry: a slope steeper than the pad, a bend that fits, gauges on the
+    straight slope, a release under the domain's top, cells that fit the layers."""
+    if "width" not in ch:
+        problems.append(
+            f"{source}: [channel] width: missing (required, float, with [scenario] kind = "
+            "'flume': the distance between the sidewalls, m, for their width-averaged "
+            "resistance and the released volume)"
+        )
+    if "wall_friction" not in ch:
+        problems.append(
+            f"{source}: [channel] wall_friction: missing (required, float, with [scenario] kind "
+            "= 'flume': the sidewalls' Coulomb friction coefficient mu_w, 0 for frictionless "
+            "walls)"
+        )
+    slope, h_g = ch.get("slope"), ch.get("depth")
+    pad = sc.get("pad_slope", FLUME_PAD_SLOPE)
+    if slope is not None and not slope > pad:
+        bad(
+            "[channel] slope",
+            slope,
+            f"> [scenario] pad_slope = {pad:g} deg",
+            "the flume runs steeply down onto a flatter runout pad",
+        )
+        return
+    if slope is None or h_g is None:
+        return
+    cell_h = sc.get("cell_height", _round(FLUME_CELL_HEIGHT * h_g))
+    fine = sc.get("fine_height", _round(FLUME_FINE_HEIGHT * h_g))
+    top = sc.get("domain_height", _round(FLUME_DOMAIN_HEIGHT * h_g))
+    radius = sc.get("bend_radius", _round(FLUME_BEND_RADIUS * top))
+    length = sc.get("channel_length", FLUME_CHANNEL_LENGTH)
+    if not top > h_g:
+        bad(
+            "[scenario] domain_height",
+            top,
+            f"> [channel] depth = {h_g:g} m",
+            "the released wedge, [channel] depth thick at the gate, must start under air",
+        )
+    if not fine < top:
+        bad(
+            "[scenario] fine_height",
+            fine,
+            f"< domain_height = {top:g} m",
+            "the uniform layer of bed cells lies under graded cells up to the domain's top",
+        )
+    if not cell_h <= 0.25 * fine:
+        bad(
+            "[scenario] cell_height",
+            cell_h,
+            f"<= {0.25 * fine:g} m (a quarter of fine_height = {fine:g} m)",
+            "the layer above the bed needs at least 4 cells",
+        )
+    if not radius > top:
+        bad(
+            "[scenario] bend_radius",
+            radius,
+            f"> domain_height = {top:g} m",
+            "the bend's top, domain_height above its bed, needs a radius of its own",
+        )
+        return
+    setback = bend_setback(radius, slope, pad)
+    pad_length = sc.get("pad_length", FLUME_PAD_LENGTH)
+    for key, value in (("channel_length", length), ("pad_length", pad_length)):
+        if not value > setback + 4 * sc.get("cell_size", _round(FLUME_ASPECT * cell_h)):
+            bad(
+                f"[scenario] {key}",
+                value,
+                f"> {setback + 4 * sc.get('cell_size', FLUME_ASPECT * cell_h):.4g} m",
+                f"the bend of bend_radius = {radius:g} m (default {FLUME_BEND_RADIUS:g} x "
+                f"domain_height, whose default is {FLUME_DOMAIN_HEIGHT:g} x [channel] depth) "
+                "starts R tan(dtheta/2) = "
+                f"{setback:.4g} m before the slope break and ends as far after it, with 4 "
+                "cell_size to spare",
+            )
+    gauges = sc.get("gauges", [g for g in FLUME_GAUGES if g < length - setback])
+    straight = length - setback
+    for g in gauges:
+        if not 0.0 <= g < straight:
+            bad(
+                "[scenario] gauges",
+                list(gauges),
+                f"distances in [0, {straight:.4g}) m from the gate",
+                "each gauge stands on the straight slope, before the bend that starts "
+                f"{setback:.4g} m above the slope break at channel_length = {length:g} m",
+            )
+            break
 
 
 def scenario_defaults(values: dict[str, dict[str, Any]]) -> list[tuple[str, str, Any]]:
@@ -150,6 +273,27 @@ def scenario_defaults(values: dict[str, dict[str, Any]]) -> list[tuple[str, str,
         default("domain_length", _round(l0 * (1.0 + 3.0 * runout) + 4 * cell))
         default("domain_height", _round(1.2 * h0 + 4 * cell))
         default("column_bound", COLLAPSE_COLUMN_BOUND)
+        if "viscosity_cap" not in values["solver"]:
+            out.append(("solver", "viscosity_cap", COLLAPSE_VISCOSITY_CAP))
+        return out
+    if sc["kind"] == "flume":
+        h_g = ch["depth"]
+        cell_h = sc.get("cell_height", _round(FLUME_CELL_HEIGHT * h_g))
+        top = sc.get("domain_height", _round(FLUME_DOMAIN_HEIGHT * h_g))
+        length = sc.get("channel_length", FLUME_CHANNEL_LENGTH)
+        pad = sc.get("pad_slope", FLUME_PAD_SLOPE)
+        radius = sc.get("bend_radius", _round(FLUME_BEND_RADIUS * top))
+        default("channel_length", length)
+        default("pad_slope", pad)
+        default("pad_length", FLUME_PAD_LENGTH)
+        default("bend_radius", radius)
+        default("release_length", FLUME_RELEASE_LENGTH)
+        straight = length - bend_setback(radius, ch["slope"], pad)
+        default("gauges", tuple(g for g in FLUME_GAUGES if g < straight))
+        default("cell_height", cell_h)
+        default("cell_size", _round(FLUME_ASPECT * cell_h))
+        default("fine_height", _round(FLUME_FINE_HEIGHT * h_g))
+        default("domain_height", top)
         if "viscosity_cap" not in values["solver"]:
             out.append(("solver", "viscosity_cap", COLLAPSE_VISCOSITY_CAP))
         return out

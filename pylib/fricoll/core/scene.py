@@ -12,6 +12,7 @@ name pattern, so nothing from a scene can reach generated C++ or shell commands 
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import os
 import re
@@ -182,7 +183,7 @@ class Scenario:
     """A transient free-surface scenario (interFoam) instead of a steady run; ``kind`` None
     (no ``[scenario]`` table) is a steady run (:mod:`fricoll.core.scenario_scene`)."""
 
-    kind: str | None = None  #: uniform or collapse
+    kind: str | None = None  #: uniform, collapse or flume
     end_time: float | None = None  #: simulated time [s]
     max_courant: float | None = None  #: interFoam maxCo and maxAlphaCo [-]
     write_interval: float | None = None  #: simulated time between written fields [s]
@@ -190,10 +191,18 @@ class Scenario:
     air_height: float | None = None  #: uniform: air above the suspension [m]
     cells_depth: int | None = None  #: uniform: cells across the suspension's depth
     column_length: float | None = None  #: collapse: L0, the column's length [m]
-    cell_size: float | None = None  #: collapse: square cells [m]
+    cell_size: float | None = None  #: collapse: square cells; flume: along the bed [m]
     domain_length: float | None = None  #: collapse: the bed's length from the back wall [m]
-    domain_height: float | None = None  #: collapse: bed to the top of the air [m]
+    domain_height: float | None = None  #: collapse, flume: bed to the top of the air [m]
     column_bound: float | None = None  #: collapse: beta of the pressure's column bound [-]
+    channel_length: float | None = None  #: flume: the gate to the slope break, along the bed [m]
+    pad_slope: float | None = None  #: flume: the runout pad's slope [deg]
+    pad_length: float | None = None  #: flume: the slope break to the pad's end [m]
+    bend_radius: float | None = None  #: flume: radius of the bed's bend onto the pad [m]
+    release_length: float | None = None  #: flume: the released wedge's length behind the gate
+    gauges: tuple[float, ...] | None = None  #: flume: gauge distances from the gate [m]
+    cell_height: float | None = None  #: flume: the bed cells' height normal to the bed [m]
+    fine_height: float | None = None  #: flume: the uniform layer of bed cells [m]
 
     @property
     def active(self) -> bool:
@@ -329,8 +338,46 @@ def _column_bound_check(v: float) -> tuple[str, str] | None:
     )
 
 
+def _gauges_check(v: list[Any]) -> tuple[str, str] | None:
+    """Flume gauges: 1 to 100 increasing distances from the gate (m)."""
+    ok = (
+        1 <= len(v) <= 100
+        and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v
+        )
+        and all(b > a for a, b in itertools.pairwise(v))
+    )
+    if ok:
+        return None
+    return (
+        "a list of 1 to 100 increasing finite numbers, m",
+        "the gauges' distances along the bed from the gate",
+    )
+
+
 def _choice(options: tuple[str, ...]) -> _Check:
     return lambda v: None if v in options else (" | ".join(options), "a fixed vocabulary")
+
+
+def _wall_friction_check(v: float) -> tuple[str, str] | None:
+    """0 or 1e-6 ... 10: no subnormal wall friction in the case's dictionary."""
+    if v == 0.0 or 1e-6 <= v <= 10.0:
+        return None
+    return (
+        "0 or [1e-06, 10]",
+        "Coulomb friction coefficient of a smooth wall, mu_w (0: frictionless); below 1e-6 it "
+        "is round-off of 0",
+    )
+
+
+def _pad_slope_check(v: float) -> tuple[str, str] | None:
+    """0 (a horizontal pad) or 1e-6 ... 60 deg: no subnormal slopes in the case."""
+    if v == 0.0 or 1e-6 <= v < 60.0:
+        return None
+    return (
+        "0 or [1e-06, 60) deg",
+        "the runout pad's slope, flatter than the flume; below 1e-6 deg it is round-off of 0",
+    )
 
 
 def _yield_stress_check(v: float) -> tuple[str, str] | None:
@@ -497,10 +544,7 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
             ),
         ),
         "sidewall": (str, _choice(SIDEWALLS)),
-        "wall_friction": (
-            _NUM,
-            _closed(0.0, 10.0, "Coulomb friction coefficient of a smooth wall, mu_w"),
-        ),
+        "wall_friction": (_NUM, _wall_friction_check),
         "shape": (str, _choice(SHAPES)),
         "bank_angle": (
             _NUM,
@@ -636,6 +680,20 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
         "domain_length": (_NUM, _closed(1e-4, 1e4, "the bed's length from the back wall", "m")),
         "domain_height": (_NUM, _closed(1e-4, 1e3, "the domain's height above the bed", "m")),
         "column_bound": (_NUM, _column_bound_check),
+        "channel_length": (
+            _NUM,
+            _closed(1.0, 1e5, "the flume's length from the gate to the slope break", "m"),
+        ),
+        "pad_slope": (_NUM, _pad_slope_check),
+        "pad_length": (_NUM, _closed(1.0, 1e5, "the runout pad's length", "m")),
+        "bend_radius": (_NUM, _closed(0.01, 1e4, "the bend of the bed onto the pad", "m")),
+        "release_length": (
+            _NUM,
+            _closed(0.01, 1e4, "the released wedge's length behind the gate", "m"),
+        ),
+        "gauges": (list, _gauges_check),
+        "cell_height": (_NUM, _closed(1e-5, 10.0, "the bed cells' height", "m")),
+        "fine_height": (_NUM, _closed(1e-4, 1e3, "the layer of uniform bed cells", "m")),
     },
 }
 _REQUIRED = {
@@ -729,7 +787,9 @@ def parse_scene(data: dict[str, Any], source: str = "<dict>") -> Scene:
             if check is not None and (res := check(value)) is not None:
                 bad(full, value, *res)
                 continue
-            if typ is list:  # a surveyed section: tuples of floats (hashable, frozen)
+            if typ is list and key == "gauges":  # flume gauges: a tuple of floats
+                value = tuple(float(x) for x in cast(list[Any], value))
+            elif typ is list:  # a surveyed section: tuples of floats (hashable, frozen)
                 value = tuple((float(z), float(y)) for z, y in cast(list[Any], value))
             got[key] = value
         for key in sorted(_REQUIRED.get(table, set()) - raw.keys()):
@@ -853,8 +913,8 @@ def _check_physics(
         )
     if problems:
         return
-    if values["scenario"].get("kind") == "collapse":
-        return  # a horizontal bed: no steady window (fricoll.core.scenario_scene)
+    if values["scenario"].get("kind") in ("collapse", "flume"):
+        return  # a horizontal bed, a surge: no steady window (fricoll.core.scenario_scene)
     if model.closure in VISCOUS_CLOSURES:
         _check_viscous(model, chan, mat, bad)
         return
@@ -947,7 +1007,7 @@ def mid_depth_coulomb_number(scene: Scene) -> float:
 
 def _soft_warnings(scene: Scene) -> list[str]:
     out: list[str] = []
-    if scene.scenario.kind == "collapse":  # the steady-flow warnings do not apply
+    if scene.scenario.kind in ("collapse", "flume"):  # the steady-flow warnings do not apply
         return out
     m, c = scene.material, scene.channel
     h_over_r = c.depth / m.radius
@@ -1104,7 +1164,8 @@ def _collapse_derived_values(scene: Scene) -> list[tuple[str, str, float, tuple[
             (*g, "[solver] regularization"),
         )
         add("free-fall time sqrt(H0/g)", "s", lambda: math.sqrt(h0 / c.gravity), g)
-        add("aspect ratio H0/L0", "-", lambda: h0 / l0, geo[:2])
+        if sc.kind == "collapse":
+            add("aspect ratio H0/L0", "-", lambda: h0 / l0, geo[:2])
     return out
 
 
@@ -1215,7 +1276,7 @@ def derived_problems(scene: Scene) -> list[str]:
     problems: list[str] = []
     values = (
         _collapse_derived_values(scene)
-        if scene.scenario.kind == "collapse"  # no steady flow: the collapse's own numbers
+        if scene.scenario.kind in ("collapse", "flume")  # no steady flow: their own numbers
         else _derived_values(scene)
     )
     for name, unit, value, keys in values:
@@ -1237,6 +1298,16 @@ def derived_problems(scene: Scene) -> list[str]:
                 f"x domain_height = {sc.domain_length:g} x {sc.domain_height:g} m; the defaults "
                 "of all three follow [channel] depth and [scenario] column_length)"
             )
+    if sc.kind == "flume" and sc.cell_size and sc.cell_height and sc.domain_height:
+        length = (sc.channel_length or 0) + (sc.pad_length or 0) + (sc.release_length or 0)
+        cells = (length / sc.cell_size) * (sc.domain_height / sc.cell_height)
+        if not cells <= MAX_COLLAPSE_CELLS:
+            problems.append(
+                f"{scene.source}: [scenario] cell_size = {sc.cell_size:g}, cell_height = "
+                f"{sc.cell_height:g}: allowed values giving <= {MAX_COLLAPSE_CELLS:g} cells "
+                f"(here up to {cells:.3g} over {length:g} m of bed and domain_height = "
+                f"{sc.domain_height:g} m; the defaults follow [channel] depth)"
+            )
     return problems
 
 
@@ -1250,7 +1321,7 @@ def run_problems(scene: Scene) -> list[str]:
     The analytic theory of such a scene is still computed (``fricoll theory`` warns), but a run
     validated against eq (31) would compare two different flows: see docs/scenes.md.
     """
-    if scene.scenario.kind == "collapse":  # checked against experiments, not eq (31)
+    if scene.scenario.kind in ("collapse", "flume"):  # against experiments, not eq (31)
         return []
     deficit = viscous_discharge_deficit(scene)
     if not deficit > VISCOUS_DEFICIT_ERROR:

@@ -125,12 +125,14 @@ def run_interfoam(
     notify: Callable[[str], None] | None = None,
     on_solve: Callable[[], None] | None = None,
     parallel: int = 1,
+    before_fields: tuple[str, ...] = (),
 ) -> tuple[AppRun, bool]:
     """From a written case to a solved one: the library (compiled, when missing, by one
     simpleFoam iteration of ``compile_case(tmp)``, a steady column of the same code), ``0/``
     from ``0.orig/``, the case handed over, blockMesh, setFields and interFoam (on ``parallel``
     processes when the case has its decomposeParDict); SolverError when it stopped before the
-    monitor's end time. Returns the solver's run and whether this call compiled."""
+    monitor's end time; ``before_fields``: applications run between blockMesh and setFields.
+    Returns the solver's run and whether this call compiled."""
     t = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="fricoll-column-") as tmp:
         column = compile_case(Path(tmp))
@@ -141,6 +143,8 @@ def run_interfoam(
     if on_solve is not None:
         on_solve()
     timings["blockMesh_s"] = run_app(env, "blockMesh", case).wall_time_s
+    for app in before_fields:  # e.g. topoSet: the sets setFields fills
+        timings[f"{app}_s"] = run_app(env, app, case).wall_time_s
     timings["setFields_s"] = run_app(env, "setFields", case).wall_time_s
     monitor.bar = progress_bar(label, monitor.end_time) if progress else None
     try:

@@ -1,0 +1,247 @@
+"""The debris-flow surge down a flume (issue 8, scenario 3): interFoam on a long-section unrolled
+along the USGS flume's bed, the granular stress from the solved pressure with the sidewalls'
+Coulomb friction width-averaged.
+
+Asserted here: the scene rules and defaults, the geometry of the unrolled bed (the bend, the
+column map, the released wedge and its hydrostatic p_rgh), the case's dictionaries, and a real
+run of a short, coarse flume: bounded, its gauges' records consistent with its own fields and
+summary, its outputs written. The calibration against the flume's front speeds is a study
+(scripts/flume-study.py, docs/model.md section 14), not a test.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fricoll.api import load_scene, run
+from fricoll.base.errors import SceneError
+from fricoll.core.scene import parse_scene
+from fricoll.foam.case import coded_source
+from fricoll.foam.environment import FoamEnvironment
+from fricoll.foam.flume import (
+    arrival_times,
+    cell_centres,
+    gauge_name,
+    graded_rows,
+    initial_p_rgh,
+    plan_flume,
+    thickness,
+    wedge_top,
+    write_flume_case,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+SCENE = REPO / "scenes" / "usgs-flume.toml"
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _data() -> dict:
+    return tomllib.loads(SCENE.read_text())
+
+
+def _small(**scenario: object) -> dict:
+    """A short, coarse flume that a test can run: 14 m at 31 deg onto 20 m of pad."""
+    d = _data()
+    d["name"] = "flume-small"
+    d["scenario"].update(
+        {
+            "channel_length": 14.0,
+            "pad_length": 20.0,
+            "gauges": [4.0, 9.0],
+            "cell_height": 0.05,
+            "cell_size": 0.25,
+            "end_time": 2.5,
+            **scenario,
+        }
+    )
+    return d
+
+
+@pytest.mark.parametrize(
+    ("change", "words"),
+    [
+        ({"channel": {"width": None}}, ["[channel] width: missing", "flume"]),
+        ({"channel": {"wall_friction": None}}, ["[channel] wall_friction: missing"]),
+        ({"channel": {"slope": 1.0}}, ["[channel] slope = 1.0", "> [scenario] pad_slope = 2"]),
+        ({"scenario": {"domain_height": 1.0}}, ["[scenario] domain_height = 1.0", "under air"]),
+        ({"scenario": {"gauges": [32.0, 20.0]}}, ["[scenario] gauges", "increasing"]),
+        ({"scenario": {"gauges": [94.0]}}, ["[scenario] gauges = [94.0]", "straight slope"]),
+        ({"scenario": {"bend_radius": 1.0}}, ["[scenario] bend_radius = 1.0", "radius"]),
+        ({"scenario": {"cell_height": 0.2}}, ["[scenario] cell_height = 0.2", "4 cells"]),
+        ({"scenario": {"column_length": 1.0}}, ["[scenario] column_length", "only with kind"]),
+        ({"channel": {"sidewall": "smooth"}}, ["[channel] sidewall", "width-averaged"]),
+    ],
+)
+def test_bad_flume_scenes_are_refused_with_the_key(change: dict, words: list[str]) -> None:
+    d = _data()
+    for table, values in change.items():
+        for k, v in values.items():
+            if v is None:
+                del d[table][k]
+            else:
+                d[table][k] = v
+    with pytest.raises(SceneError) as err:
+        parse_scene(d, source="f.toml")
+    for w in words:
+        assert w in str(err.value)
+
+
+def test_shipped_scene_is_the_usgs_flume() -> None:
+    s = load_scene(SCENE)
+    sc, ch = s.scenario, s.channel
+    assert sc.kind == "flume" and ch.slope == 31.0 and ch.width == 2.0
+    assert sc.channel_length == 95.0 and sc.pad_slope == 2.0 and sc.gauges == (32.0, 66.0, 90.0)
+    plan = plan_flume(s)
+    assert plan.release_volume == pytest.approx(10.0, rel=1e-3)  # about 10 m^3
+    assert sc.cell_height == pytest.approx(ch.depth / 128, rel=1e-2)
+    assert plan.rows.sum() == pytest.approx(sc.domain_height)
+    assert plan.rows[: plan.rows_fine].sum() == pytest.approx(sc.fine_height)
+    t_slide = math.sqrt(2 * 95.0 / (9.81 * math.sin(math.radians(31.0))))
+    assert plan.end_time == pytest.approx(3 * t_slide)
+
+
+def test_graded_rows_fill_the_domain_and_grow_smoothly() -> None:
+    rows, n_fine, expansion = graded_rows(0.5, 0.025, 2.0)
+    assert n_fine == 20 and np.allclose(rows[:20], 0.025)
+    assert rows.sum() == pytest.approx(2.0)
+    ratios = rows[21:] / rows[20:-1]
+    assert np.allclose(ratios, ratios[0]) and 1.0 < ratios[0] < 1.3
+    assert expansion == pytest.approx(rows[-1] / rows[20])
+    assert rows[20] / rows[19] == pytest.approx(ratios[0], rel=1e-6)  # no jump at the layer
+
+
+def test_unrolled_bed_keeps_the_bend_and_the_distances() -> None:
+    plan = plan_flume(load_scene(SCENE))
+    setback = plan.radius * math.tan(math.radians(29.0) / 2)
+    assert plan.setback == pytest.approx(setback)
+    assert plan.bend_end - plan.bend_start == pytest.approx(plan.radius * math.radians(29.0))
+    # along the nominal bed: the gauges where they are; the pad's end pad_length past the break
+    assert plan.polyline_distance(32.0) == pytest.approx(32.0)
+    assert plan.polyline_distance(plan.bed_end) == pytest.approx(95.0 + 30.0)
+    assert plan.polyline_distance(plan.bend_end) == pytest.approx(95.0 + setback)
+    assert plan.slope_profile() == ((plan.bend_start, 31.0), (plan.bend_end, 2.0))
+    edges = plan.column_edges()
+    for g, col in zip(plan.gauges, plan.gauge_columns(), strict=True):
+        assert edges[col] <= g < edges[col + 1]
+
+
+def test_cell_map_and_thickness_follow_blockmesh_order() -> None:
+    plan = plan_flume(parse_scene(_small(), source="s.toml"))
+    index = plan.cell_index()
+    assert index.shape == (len(plan.rows), plan.cells_along)
+    assert sorted(index.ravel()) == list(range(plan.cells))
+    assert index[0, 1] == 1 and index[1, 0] == plan.cells_along  # x fastest, then y
+    alpha = np.zeros(plan.cells)
+    alpha[index[:3, 5]] = 1.0
+    alpha[index[3, 5]] = 0.5
+    th = thickness(alpha, plan, index)
+    assert th[5] == pytest.approx(plan.rows[:3].sum() + 0.5 * plan.rows[3])
+    assert th.sum() == pytest.approx(th[5])
+
+
+def test_released_wedge_and_its_hydrostatic_pressure() -> None:
+    s = parse_scene(_small(), source="s.toml")
+    plan = plan_flume(s)
+    x = np.array([-6.0, -3.0, 0.0, 0.1])
+    np.testing.assert_allclose(wedge_top(plan, x), [0.0, 1.667 / 2, 1.667, 0.0])
+    xy = cell_centres(plan)
+    p = initial_p_rgh(s, plan)
+    inside = p < 0
+    assert np.all(xy[inside, 0] <= 0.0) and np.all(xy[inside, 1] <= wedge_top(plan, xy[inside, 0]))
+    # p = p_rgh + rho g_n (H - y) is the weight of the wedge above plus the still air's
+    g_n = 9.81 * math.cos(math.radians(31.0))
+    rho = s.material.mixture_density
+    k = int(np.argmin(np.where(inside, xy[:, 1], np.inf)))  # a bed cell of the wedge
+    top = wedge_top(plan, xy[k, 0])
+    p_cell = p[k] + rho * g_n * (plan.height - xy[k, 1])
+    assert p_cell == pytest.approx(rho * g_n * (top - xy[k, 1]) + 1.2 * g_n * (plan.height - top))
+    area = float(np.sum(inside) and (np.diff(plan.column_edges())[0] * plan.rows[0]))
+    assert area > 0
+
+
+def test_case_is_an_interfoam_case_with_gauges_and_the_same_cpp(tmp_path: Path) -> None:
+    s = parse_scene(_small(), source="s.toml")
+    plan = plan_flume(s)
+    case = write_flume_case(s, tmp_path / "f", plan)
+    values = (case / "system" / "sceneValues").read_text()
+    assert f"cellsAlong              {plan.cells_along};" in values
+    assert "bedSlopeAngle           (31.0 2.0);" in values
+    assert "sideWallFriction        0.4;" in values and "channelWidth            2.0;" in values
+    topo = (case / "system" / "topoSetDict").read_text()
+    functions = (case / "system" / "gaugeFunctions").read_text()
+    for g in plan.gauges:
+        assert gauge_name(g) in topo and f"name            {gauge_name(g)};" in functions
+    assert "action  subset;" in topo and "volIntegrate" in functions
+    assert "nonuniform List<scalar>" in (case / "0.orig" / "p_rgh").read_text()
+    assert "runApplication topoSet" in (case / "Allrun").read_text()
+    code = (case / "system" / "granularStressCode").read_text()
+    assert code == coded_source().dictionary()  # one C++ text for every scene and solver
+    meta = json.loads((case / "fricoll-case.json").read_text())
+    assert meta["kind"] == "flume" and "theory_discharge_m2_s" not in meta
+
+
+def test_front_arrives_when_a_gauge_holds_a_bed_cell() -> None:
+    plan = plan_flume(parse_scene(_small(), source="s.toml"))
+    dn = plan.rows[0]
+    t = np.array([0.0, 1.0, 2.0, 0.0, 1.0, 2.0])
+    gauges = {
+        "t_s": t,
+        "x_m": np.array([4.0] * 3 + [9.0] * 3),
+        "depth_m": np.array([0.0, 0.99 * dn, dn, 0.0, 0.0, 0.5 * dn]),
+    }
+    assert arrival_times(gauges, plan) == [2.0, None]
+
+
+@pytest.fixture(scope="module")
+def small_run(foam: FoamEnvironment, tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Path]:
+    root = tmp_path_factory.mktemp("flume")
+    return run(_small(), root / "out", env=foam, progress=False), root / "out"
+
+
+@pytest.mark.openfoam
+def test_small_flume_runs_bounded_and_its_gauges_see_the_surge(
+    small_run: tuple[Any, Path],
+) -> None:
+    """A real run: bounded, the surge reaches both gauges in order, and the summary agrees
+    with its own gauges.csv, front.csv and deposit.csv."""
+    res, out = small_run
+    s = json.loads((out / "summary.json").read_text())
+    assert s == json.loads(json.dumps(res.summary))
+    assert s["completed"] and s["kind"] == "flume"
+    assert s["simulated_time_s"] == pytest.approx(2.5, rel=1e-9)
+    assert s["alpha_min"] > -1e-3 and s["alpha_max"] < 1 + 1e-3 and s["max_courant"] <= 1.0
+    assert not s["reached_domain_end"] and abs(s["mass_rel_error"]) < 1e-6
+    t1, t2 = s["front_arrival_s"]
+    assert 0 < t1 < t2 < 2.5
+    assert s["front_speed_m_s"] == pytest.approx((9.0 - 4.0) / (t2 - t1))
+    # a frictionless block from rest would be faster; the surge is slower but moving
+    assert 0.5 < s["front_speed_m_s"] < math.sqrt(2 * 9.81 * math.sin(math.radians(31)) * 9.0)
+    gauges = pd.read_csv(out / "gauges.csv")
+    assert list(gauges.columns) == ["t_s", "x_m", "depth_m"]
+    assert set(gauges["x_m"]) == {4.0, 9.0}
+    first = gauges[gauges["x_m"] == 4.0]
+    assert first["depth_m"].max() == pytest.approx(s["peak_depth_m"][0])
+    arrived = first[first["depth_m"] >= s["cell_height_m"]]["t_s"].iloc[0]
+    assert arrived == pytest.approx(t1)
+    front = pd.read_csv(out / "front.csv")
+    assert list(front.columns) == ["t_s", "x_front_m"]
+    assert front["x_front_m"].iloc[0] == pytest.approx(0.0, abs=s["cell_size_m"])
+    assert front["x_front_m"].iloc[-1] > 9.0  # past the second gauge by the end
+    deposit = pd.read_csv(out / "deposit.csv")
+    assert list(deposit.columns) == ["x_m", "thickness_m"]
+    area = float((deposit["thickness_m"] * s["cell_size_m"]).sum())
+    # the suspension in the domain: the released area (as meshed) and the change measured
+    released = s["release_volume_m3"] / s["channel_width_m"]
+    assert area == pytest.approx(released * (1 + s["mass_rel_error"]), rel=0.05)
+    for name in ("final.png", "animation.gif"):
+        assert (out / name).stat().st_size > 1000
+    assert (out / "final.png").read_bytes()[:8] == PNG
+    assert (out / "case" / "Allrun").stat().st_mode & 0o111
