@@ -101,7 +101,7 @@ def test_shipped_scene_is_the_usgs_flume() -> None:
     assert sc.channel_length == 95.0 and sc.pad_slope == 2.0 and sc.gauges == (32.0, 66.0, 90.0)
     plan = plan_flume(s)
     assert plan.release_volume == pytest.approx(10.0, rel=1e-3)  # about 10 m^3
-    assert sc.cell_height == pytest.approx(ch.depth / 128, rel=1e-2)
+    assert sc.cell_height == pytest.approx(ch.depth / 64, rel=1e-2)
     assert plan.rows.sum() == pytest.approx(sc.domain_height)
     assert plan.rows[: plan.rows_fine].sum() == pytest.approx(sc.fine_height)
     t_slide = math.sqrt(2 * 95.0 / (9.81 * math.sin(math.radians(31.0))))
@@ -245,3 +245,24 @@ def test_small_flume_runs_bounded_and_its_gauges_see_the_surge(
         assert (out / name).stat().st_size > 1000
     assert (out / "final.png").read_bytes()[:8] == PNG
     assert (out / "case" / "Allrun").stat().st_mode & 0o111
+
+
+def test_seed_theory_needs_follow_eqs_31_and_33() -> None:
+    """A for a speed gives that speed back through V (eq 31); at the largest frictional-
+    collisional A the slope is theta2 (eq 33); the USGS flume needs far more than that."""
+    from fricoll.core import theory as th
+    from fricoll.foam.flume import seed_theory_needs
+
+    s = load_scene(SCENE)
+    m, ch = s.material, s.channel
+    ratio = m.buoyant_density / m.mixture_density
+    k = s.friction_coefficient
+    needs = seed_theory_needs(s, 7.5)
+    a = needs["seed_theory_A_for_front_speed"]
+    assert th.velocity_scale(a, m.radius, ch.gravity, ch.theta, k, ratio) == pytest.approx(7.5)
+    a_max = needs["seed_theory_A_max_frictional_collisional"]
+    _, tan2 = th.critical_tangents(ratio, a_max, s.model.C, k)
+    assert float(tan2) == pytest.approx(math.tan(ch.theta))
+    assert needs["seed_theory_A_for_published_speed"] > 50 * a_max  # far into splashing
+    assert needs["seed_theory_max_mean_velocity_m_s"] < 0.5
+    assert seed_theory_needs(s, None)["seed_theory_A_for_front_speed"] is None

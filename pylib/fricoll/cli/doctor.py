@@ -47,10 +47,10 @@ SECTION_FILES = (
     "rectangular/system/blockMeshDict",
     "trapezoidal/system/blockMeshDict",
 )
-#: the interFoam scenarios' case templates (fricoll.foam.surge, fricoll.foam.collapse)
+#: the interFoam scenarios' case templates (fricoll.foam.surge, .collapse, .flume)
 SURGE_FILES = tuple(
     f"{kind}/{f}"
-    for kind in ("uniform", "collapse")
+    for kind in ("uniform", "collapse", "flume")
     for f in (
         "0.orig/U", "0.orig/p_rgh", "0.orig/alpha.suspension", "constant/g", "constant/hRef",
         "constant/transportProperties", "constant/turbulenceProperties", "system/blockMeshDict",
@@ -77,7 +77,7 @@ def _data_checks() -> list[Check]:
     case_files += [f"section/{f}" for f in SECTION_FILES]
     case_files += [f"surge/{f}" for f in SURGE_FILES]
     scenes = ["glass-beads-water.toml", "flume-rough-walls.toml", "surveyed-gully.toml",
-              "uniform-free-surface.toml", "column-collapse.toml"]  # fmt: skip
+              "uniform-free-surface.toml", "column-collapse.toml", "usgs-flume.toml"]  # fmt: skip
     for name, files in (("foamcase", case_files), ("scenes", scenes)):
         try:
             d = data_dir(name)

@@ -41,7 +41,7 @@ FLUME_GAUGES = (32.0, 66.0, 90.0)
 FLUME_RELEASE_LENGTH = 6.0
 #: flume mesh defaults, x the release thickness h_g ([channel] depth): the bed cells' height,
 #: the uniform layer above the bed (graded cells above it), the domain's height
-FLUME_CELL_HEIGHT = 1.0 / 128.0
+FLUME_CELL_HEIGHT = 1.0 / 64.0
 FLUME_ASPECT = 10.0  #: cell_size / cell_height: long cells along a shallow flow
 FLUME_FINE_HEIGHT = 0.2
 FLUME_DOMAIN_HEIGHT = 1.25

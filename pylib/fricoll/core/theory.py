@@ -161,6 +161,24 @@ def velocity_scale(A, R, g, theta, k, rho_b_over_rho) -> FloatArray:
         return _a(A) * np.sqrt(x)
 
 
+def A_for_mean_velocity(u, R, g, theta, k, rho_b_over_rho) -> FloatArray:
+    """The dissipation constant A that gives the mean velocity ``u`` [m/s]: u / V(A = 1),
+    eq (31) read backwards (the mean velocity of the uniform flow is V, at any depth).
+    NaN at or below theta1."""
+    return _a(u) / velocity_scale(1.0, R, g, theta, k, rho_b_over_rho)
+
+
+def A_at_splashing(C, theta, k, rho_b_over_rho) -> FloatArray:
+    """The largest A for which ``theta`` is still at or below theta2 (eq 33):
+    A^2 C = 1/(tan(theta) rho/rho' - k); NaN where no A > 0 is small enough (tan(theta) rho/rho'
+    at or below k: the slope is below theta1, any A keeps it under theta2)."""
+    excess = np.tan(theta) / _a(rho_b_over_rho) - _a(k)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(
+            excess > 0, np.sqrt(1.0 / (np.where(excess > 0, excess, 1.0) * _a(C))), np.nan
+        )
+
+
 def dissipation(A, rho, g, theta, R, k, rho_b_over_rho) -> FloatArray:
     """Energy dissipation per unit volume Pi(theta) = A rho g sin(theta) sqrt(...) [W/m^3] (29)."""
     return _a(rho) * _a(g) * np.sin(theta) * velocity_scale(A, R, g, theta, k, rho_b_over_rho)

@@ -32,6 +32,7 @@ import numpy as np
 
 from fricoll.base.errors import FricollError, SolverError
 from fricoll.base.resources import foamcase_dir
+from fricoll.core import theory as th
 from fricoll.core.scene import Scene
 from fricoll.foam.case import CodedSource, _num, coded_source, foam_header, write_case
 from fricoll.foam.collapse import _CLOSURE_WORDS, _donor_column
@@ -54,15 +55,20 @@ FRAMES = 60
 #: the largest time step [s] (interFoam's Courant control acts below it) and the first one
 MAX_DELTA_T = 0.01
 FIRST_STEP = 1e-4
-#: the air's kinematic viscosity, x the real air's: as in the collapse, against interFoam's
-#: spurious air currents at the diffuse surface (docs/model.md section 13)
-AIR_VISCOSITY_FACTOR = 1.0e4
+#: the air's kinematic viscosity, x the real air's (docs/model.md section 14): x 1e4 (the
+#: collapse's) dragged the air along so strongly that thin sheets of grains rode on it at 18-23
+#: m/s; x 100 and x 1 let interFoam's parasitic air currents reach 50-130 m/s within 5 s and
+#: cut the time step to 1e-4 s; x 1e3 is the compromise measured in the calibration
+AIR_VISCOSITY_FACTOR = 1.0e3
 #: the face weight min(1, alpha_f/s) of the granular stress (as the collapse)
 FRACTION_SATURATION = 0.2
 #: interFoam's pressure correctors
 CORRECTORS = 4
 SHEAR_RATE_STENCIL = "cell"
-TRANSPOSE_TERM = True
+#: the explicit transpose part of the stress is left out: in the dilute spray cells the capped
+#: Coulomb viscosity (rho nu_S with the mixture's rho, in a cell of air's density) made it an
+#: explicit diffusion far past its limit, and those cells reached 400 m/s within 0.3 s
+TRANSPOSE_TERM = False
 #: the graded cells above fine_height grow by about this ratio from one row to the next
 GROWTH = 1.2
 #: the sidewalls' velocity floor uR, x sqrt(g h_g): |u| is regularised as sqrt(u^2 + uR^2)
@@ -585,6 +591,7 @@ def evaluate_flume(
     total_area = float((final * cols).sum())
     summary: dict[str, Any] = {
         **common_summary(scene, "flume", monitor, plan.cells),
+        **seed_theory_needs(scene, front_speed),
         "front_speed_m_s": front_speed,
         "runout_m": runout,
         "gauges_m": list(plan.gauges),
@@ -622,6 +629,38 @@ def evaluate_flume(
         "thickness_m": final,
     }
     return summary, front, deposit, gauges, frames
+
+
+#: the front speed published for the USGS flume's gate-release surges [m/s] (the issue's
+#: "around 10 m/s"), against which the seed theory's needs are stated
+PUBLISHED_FRONT_SPEED = 10.0
+
+
+def seed_theory_needs(scene: Scene, front_speed: float | None) -> dict[str, Any]:
+    """What the seed's frictional-collisional theory needs to move at the surge's speed on the
+    flume's slope: its uniform flow's mean velocity is V = A sqrt(g R cos(theta) (tan(theta) -
+    k rho'/rho)) at any depth (eq 31), so a speed fixes A; and the flow stays
+    frictional-collisional (theta <= theta2, eq 33) only for A^2 C <= 1/(tan(theta) rho/rho'
+    - k). Both with the scene's k, C, R and densities."""
+    m, ch, mod = scene.material, scene.channel, scene.model
+    args = (m.radius, ch.gravity, ch.theta, scene.friction_coefficient)
+    ratio = m.buoyant_density / m.mixture_density
+
+    def a_for(u: float | None) -> float | None:
+        if u is None:
+            return None
+        value = float(th.A_for_mean_velocity(u, *args, ratio))
+        return value if math.isfinite(value) else None
+
+    a_max = float(th.A_at_splashing(mod.C, ch.theta, scene.friction_coefficient, ratio))
+    v_max = float(th.velocity_scale(a_max, *args, ratio)) if math.isfinite(a_max) else math.nan
+    return {
+        "seed_theory_A_for_front_speed": a_for(front_speed),
+        "seed_theory_A_for_published_speed": a_for(PUBLISHED_FRONT_SPEED),
+        "published_front_speed_m_s": PUBLISHED_FRONT_SPEED,
+        "seed_theory_A_max_frictional_collisional": a_max if math.isfinite(a_max) else None,
+        "seed_theory_max_mean_velocity_m_s": v_max if math.isfinite(v_max) else None,
+    }
 
 
 def run_flume(
