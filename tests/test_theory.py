@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from fricoll.core import theory as th
 from fricoll.core.flow import channel_flow, profile_points
@@ -300,3 +302,29 @@ def test_profile_points() -> None:
     assert np.allclose(y, [0.0, 0.025, 0.05, 0.075])
     with pytest.raises(ValueError, match="at least 2"):
         profile_points(0.1, 1)
+
+
+@given(
+    u=st.floats(1e-3, 50.0),
+    theta_deg=st.floats(5.0, 60.0),
+    k=st.floats(0.1, 1.2),
+    ratio=st.floats(0.05, 0.9),
+    radius=st.floats(1e-5, 1e-2),
+)
+def test_A_for_a_mean_velocity_gives_it_back_and_the_splashing_bound_is_theta2(
+    u: float, theta_deg: float, k: float, ratio: float, radius: float
+) -> None:
+    """eq (31) read backwards: V(A(u)) = u above theta1; at A_at_splashing the slope is
+    theta2 (eq 33); both undefined (NaN) at or below theta1."""
+    theta = math.radians(theta_deg)
+    a = th.A_for_mean_velocity(u, radius, 9.81, theta, k, ratio)
+    a_max = th.A_at_splashing(0.5, theta, k, ratio)
+    if math.tan(theta) <= k * ratio * (1 + 1e-9):
+        assert math.isnan(float(a)) and math.isnan(float(a_max))
+        return
+    if math.tan(theta) < k * ratio * (1 + 1e-6):
+        return  # within round-off of theta1
+    v = th.velocity_scale(a, radius, 9.81, theta, k, ratio)
+    assert float(v) == pytest.approx(u, rel=1e-9)
+    _, tan2 = th.critical_tangents(ratio, a_max, 0.5, k)
+    assert float(tan2) == pytest.approx(math.tan(theta), rel=1e-9)
