@@ -5,9 +5,8 @@ Usage: .venv/bin/python scripts/flume-study.py [--out DIR] [--jobs N] [--mu-s 0.
        [--cell-height H] [--cell-size DX] [--wall-friction MU_W ...]
 
 Runs scenes/usgs-flume.toml with each mu_s (mu_2 = mu_s + 0.28, I0 0.4 as shipped) and each
-sidewall friction mu_w, on the mesh given (default: the calibration mesh, cell_height 0.025 m
-and cell_size 0.25 m, about 14 000 cells; the shipped scene's own mesh is finer). Each run is
-``fricoll.run(scene, DIR/runs/<id>, plot=False)``; a failure is a row, never a crash.
+sidewall friction mu_w, on the mesh given (default: the scene's, 13 600 cells). Each run is
+``fricoll.run(scene, DIR/runs/<id>)`` with its pictures; a failure is a row, never a crash.
 
 Writes ``DIR/flume-calibration.csv`` (one row per run: the front's arrival at the gauges, the
 front speed between them, the peak depths, the runout and the deposit on the pad, the mass
@@ -39,16 +38,20 @@ FIELDS = (
 )  # fmt: skip
 
 
-def scene_data(mu_s: float, mu_w: float, cell_height: float, cell_size: float) -> dict[str, Any]:
+def scene_data(
+    mu_s: float, mu_w: float, cell_height: float | None, cell_size: float | None
+) -> dict[str, Any]:
     data = tomllib.loads(SCENE.read_text())
     data["name"] = f"flume-mus{mu_s:g}-muw{mu_w:g}"
     data["model"].update({"mu_s": mu_s, "mu_2": round(mu_s + 0.28, 6)})
     data["channel"]["wall_friction"] = mu_w
-    data["scenario"].update({"cell_height": cell_height, "cell_size": cell_size})
+    for key, value in (("cell_height", cell_height), ("cell_size", cell_size)):
+        if value is not None:
+            data["scenario"][key] = value
     return data
 
 
-def one(args: tuple[float, float, float, float, Path]) -> dict[str, Any]:
+def one(args: tuple[float, float, float | None, float | None, Path]) -> dict[str, Any]:
     mu_s, mu_w, cell_height, cell_size, out = args
     from fricoll.api import run
 
@@ -59,7 +62,7 @@ def one(args: tuple[float, float, float, float, Path]) -> dict[str, Any]:
         res = run(
             scene_data(mu_s, mu_w, cell_height, cell_size),
             out / "runs" / rid,
-            plot=False,
+            plot=True,
             progress=False,
             timeout_s=TIMEOUT_S,
         )
@@ -115,8 +118,8 @@ def main() -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--mu-s", type=float, nargs="+", default=[0.95, 1.0, 1.05, 1.1])
     ap.add_argument("--wall-friction", type=float, nargs="+", default=[0.4])
-    ap.add_argument("--cell-height", type=float, default=0.025)
-    ap.add_argument("--cell-size", type=float, default=0.25)
+    ap.add_argument("--cell-height", type=float, default=None, help="default: the scene's")
+    ap.add_argument("--cell-size", type=float, default=None, help="default: the scene's")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

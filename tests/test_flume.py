@@ -28,8 +28,10 @@ from fricoll.foam.case import coded_source
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.flume import (
     arrival_times,
+    bed_layer_depth,
     cell_centres,
-    gauge_name,
+    gauge_functions,
+    gauge_rows,
     graded_rows,
     initial_p_rgh,
     plan_flume,
@@ -177,15 +179,30 @@ def test_case_is_an_interfoam_case_with_gauges_and_the_same_cpp(tmp_path: Path) 
     assert "sideWallFriction        0.4;" in values and "channelWidth            2.0;" in values
     topo = (case / "system" / "topoSetDict").read_text()
     functions = (case / "system" / "gaugeFunctions").read_text()
-    for g in plan.gauges:
-        assert gauge_name(g) in topo and f"name            {gauge_name(g)};" in functions
-    assert "action  subset;" in topo and "volIntegrate" in functions
+    assert functions == gauge_functions(plan)
+    for g in plan.gauges:  # one probe per row of the gauge's column
+        assert functions.count(f"// gauge {g:g} m") == gauge_rows(plan)
+    assert "action  subset;" in topo and "type            probes;" in functions
+    assert "alphaPhi0.suspension" in functions and "name            outlet;" in functions
     assert "nonuniform List<scalar>" in (case / "0.orig" / "p_rgh").read_text()
     assert "runApplication topoSet" in (case / "Allrun").read_text()
     code = (case / "system" / "granularStressCode").read_text()
     assert code == coded_source().dictionary()  # one C++ text for every scene and solver
     meta = json.loads((case / "fricoll-case.json").read_text())
     assert meta["kind"] == "flume" and "theory_discharge_m2_s" not in meta
+
+
+def test_gauge_depth_is_the_layer_on_the_bed_not_the_spray_above() -> None:
+    rows = np.array([0.1, 0.1, 0.1, 0.2])
+    alpha = np.array(
+        [
+            [1.0, 1.0, 0.3, 0.0],  # two full rows and a partial one
+            [1.0, 0.6, 0.0, 0.4],  # a cloud above the flow is not counted
+            [0.2, 1.0, 1.0, 1.0],  # air under the flow: only the bed row's 0.2
+            [1.0, 1.0, 1.0, 1.0],  # the whole column
+        ]
+    )
+    np.testing.assert_allclose(bed_layer_depth(alpha, rows), [0.23, 0.2, 0.02, 0.5])
 
 
 def test_front_arrives_when_a_gauge_holds_a_bed_cell() -> None:
@@ -266,3 +283,20 @@ def test_seed_theory_needs_follow_eqs_31_and_33() -> None:
     assert needs["seed_theory_A_for_published_speed"] > 50 * a_max  # far into splashing
     assert needs["seed_theory_max_mean_velocity_m_s"] < 0.5
     assert seed_theory_needs(s, None)["seed_theory_A_for_front_speed"] is None
+
+
+@pytest.mark.openfoam
+def test_parallel_flume_gives_the_serial_surge(
+    foam: FoamEnvironment, small_run: tuple[Any, Path], tmp_path: Path
+) -> None:
+    """--parallel 2: strips along the bed; the gauges see the same surge as the serial run
+    (the decomposed linear solvers differ, so to a few time steps, not bit for bit)."""
+    res, _ = small_run
+    s1 = res.summary
+    s2 = run(_small(), tmp_path / "par", env=foam, progress=False, plot=False, parallel=2).summary
+    assert s2["parallel"] == 2 and s2["completed"] and abs(s2["mass_rel_error"]) < 1e-6
+    dt = s1["simulated_time_s"] / s1["time_steps"]
+    for a, b in zip(s1["front_arrival_s"], s2["front_arrival_s"], strict=True):
+        assert b == pytest.approx(a, abs=5 * dt)
+    assert s2["front_final_m"] == pytest.approx(s1["front_final_m"], abs=2 * s1["cell_size_m"])
+    assert (tmp_path / "par" / "gauges.csv").is_file()

@@ -14,8 +14,10 @@ at the gate and thinning to nothing at the back wall, is released at t = 0 (the 
 The granular stress is the coded source of every fricoll case in its pressure mode (docs/model.md
 section 13) with the sidewalls' Coulomb friction width-averaged: -(2 mu_w sigma'/W) u/|u|
 ([channel] wall_friction, width). Gauges (``gauges``, m along the bed from the gate) are
-cellZones one cell wide; a volFieldValue per gauge writes int alpha dV every time step, the
-flow depth normal to the bed is that over the column's bed area.
+probes of alpha at the centres of the cells of the column that holds them, every time step;
+the flow depth is the layer on the bed (rows from the bed up to the first with alpha below
+1/2), so that a dilute cloud over the flow is not counted. The suspension's flux out of the
+open outlet and top is recorded too, so that its volume is checked with what left.
 """
 
 from __future__ import annotations
@@ -79,7 +81,7 @@ FRONT_CELLS = 0.5
 ARRIVAL_CELLS = 1.0
 #: the blow-up guard on int alpha u dA, x the released area x the frictionless speed at the break
 BLOW_UP_FACTOR = 3.0
-#: |volume change| above this is a run-away, unless grains reached the outlet
+#: |volume change| (with what left through the open boundaries) above this is a run-away
 MASS_TOLERANCE = 1e-3
 #: the part of the run at its end over which the deposit's front speed is measured
 STOP_TAIL = 0.1
@@ -387,15 +389,9 @@ def _vec(v: np.ndarray | tuple[float, float], z: float = 0.0) -> str:
     return f"({float(v[0])!r} {float(v[1])!r} {z!r})"
 
 
-def gauge_name(s: float) -> str:
-    """The cellZone and functionObject name of the gauge ``s`` m from the gate."""
-    text = f"{s:g}".replace(".", "p").replace("-", "m")
-    return f"gauge{text}"
-
-
 def topo_set_dict(plan: FlumePlan) -> str:
     """``system/topoSetDict``: the cellSet ``release`` (behind the gate, under the wedge's
-    top) and a cellZone per gauge (the column of cells that holds it)."""
+    top) that setFields fills."""
     big = 10.0 * (plan.release_length + plan.height + 1.0)
     z0, dz = -1.0, plan.cell_size + 2.0
     # under the wedge's top, the line from (-L_r, 0) to (0, h_g): u along it, w up from it
@@ -413,46 +409,73 @@ def topo_set_dict(plan: FlumePlan) -> str:
         f"        origin  {_vec(origin, z0)};\n        i       {_vec(2 * big * u)};\n"
         f"        j       {_vec(big * w)};\n        k       (0 0 {dz!r});\n    }}",
     ]
-    edges = plan.column_edges()
-    for g, col in zip(plan.gauges, plan.gauge_columns(), strict=True):
-        name = gauge_name(g)
-        x0, x1 = float(edges[col]), float(edges[col + 1])
-        actions.append(
-            f"    {{\n        name    {name};\n        type    cellSet;\n        action  new;\n"
-            f"        source  boxToCell;          // the column of cells at x = {g:g} m\n"
-            f"        box     ({x0!r} -1 {z0!r}) ({x1!r} {plan.height + 1.0!r} {z0 + dz!r});\n"
-            "    }"
-        )
-        actions.append(
-            f"    {{\n        name    {name};\n        type    cellZoneSet;\n        action  new;\n"
-            f"        source  setToCellZone;\n        set     {name};\n    }}"
-        )
     return (
         foam_header("topoSetDict", location="system")
-        + "\n// Written by fricoll from the scene (foam/flume.py): the released wedge and the\n"
-        "// gauges' columns of cells\nactions\n(\n"
-        + "\n".join(actions)
-        + "\n);\n\n"
-        + "// "
-        + "*" * 73
-        + " //\n"
+        + "\n// Written by fricoll from the scene (foam/flume.py): the released wedge\n"
+        "actions\n(\n" + "\n".join(actions) + "\n);\n\n" + "// " + "*" * 73 + " //\n"
     )
 
 
+#: the probes of the gauges: the rows of cells up to this height above the bed, x domain_height
+GAUGE_PROBE_HEIGHT = 0.5
+#: a row of a gauge's column belongs to the flow while its volume fraction is at least this
+BED_LAYER_ALPHA = 0.5
+
+
+def gauge_rows(plan: FlumePlan) -> int:
+    """How many rows of cells, from the bed, each gauge probes."""
+    tops = np.cumsum(plan.rows)
+    return int(min(len(plan.rows), np.searchsorted(tops, GAUGE_PROBE_HEIGHT * plan.height) + 1))
+
+
 def gauge_functions(plan: FlumePlan) -> str:
-    """``system/gaugeFunctions``: a volFieldValue per gauge, int alpha dV every time step."""
-    parts = ["// Written by fricoll from the scene (foam/flume.py): included by controlDict\n"]
-    for g in plan.gauges:
-        name = gauge_name(g)
-        parts.append(
-            f"{name}\n{{\n    type            volFieldValue;\n"
-            '    libs            ("libfieldFunctionObjects.so");\n'
-            f"    regionType      cellZone;\n    name            {name};   // s = {g:g} m\n"
-            "    operation       volIntegrate;\n    fields          (alpha.suspension);\n"
-            "    writeFields     false;\n    log             false;\n"
-            "    writeControl    timeStep;\n    writeInterval   1;\n}\n"
-        )
-    return "\n".join(parts)
+    """``system/gaugeFunctions``: probes of alpha at the centres of the cells of every gauge's
+    column (the rows up to GAUGE_PROBE_HEIGHT x domain_height), and the suspension's flux out
+    of the open outlet and top, every time step."""
+    heights = np.cumsum(plan.rows) - 0.5 * plan.rows
+    edges = plan.column_edges()
+    z = 0.5 * plan.cell_size
+    points = []
+    for g, col in zip(plan.gauges, plan.gauge_columns(), strict=True):
+        x = 0.5 * float(edges[col] + edges[col + 1])
+        points += [
+            f"        ({x!r} {float(y)!r} {z!r})   // gauge {g:g} m"
+            for y in heights[: gauge_rows(plan)]
+        ]
+    out = [
+        "// Written by fricoll from the scene (foam/flume.py): included by controlDict",
+        "",
+        "gauges      // alpha at the cell centres of each gauge's column, bed first",
+        "{",
+        "    type            probes;",
+        '    libs            ("libsampling.so");',
+        "    writeControl    timeStep;",
+        "    writeInterval   1;",
+        "    fields          (alpha.suspension);",
+        "    probeLocations",
+        "    (",
+        *points,
+        "    );",
+        "}",
+    ]
+    for patch in ("outlet", "atmosphere"):
+        out += [
+            "",
+            f"{patch}Outflow     // the suspension's volume flux out of the {patch} [m^3/s]",
+            "{",
+            "    type            surfaceFieldValue;",
+            '    libs            ("libfieldFunctionObjects.so");',
+            "    regionType      patch;",
+            f"    name            {patch};",
+            "    operation       sum;",
+            "    fields          (alphaPhi0.suspension);",
+            "    writeFields     false;",
+            "    log             false;",
+            "    writeControl    timeStep;",
+            "    writeInterval   1;",
+            "}",
+        ]
+    return "\n".join(out) + "\n"
 
 
 def write_flume_case(
@@ -508,21 +531,52 @@ def front_position(th: np.ndarray, plan: FlumePlan, edges: np.ndarray) -> float:
     return float(edges[cols.max() + 1]) if cols.size else float(edges[0])
 
 
+def bed_layer_depth(alpha: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """The flow depth of columns of alpha (time x rows, bed first) [m]: the rows from the bed up
+    to the first with alpha below BED_LAYER_ALPHA, that row's alpha x its height added; a
+    dilute cloud above the flow (spray) is not counted."""
+    a = np.clip(alpha, 0.0, 1.0)
+    below = a < BED_LAYER_ALPHA
+    first = np.where(below.any(axis=1), below.argmax(axis=1), a.shape[1])
+    full = np.cumsum(np.concatenate([[0.0], rows[: a.shape[1]]]))[first]
+    partial = (
+        np.where(first < a.shape[1], a[np.arange(len(a)), np.minimum(first, a.shape[1] - 1)], 0.0)
+        * rows[np.minimum(first, a.shape[1] - 1)]
+    )
+    return full + partial
+
+
 def read_gauges(case: Path, plan: FlumePlan) -> dict[str, np.ndarray]:
-    """The gauges' depth records from postProcessing/<gauge>/0/volFieldValue.dat: long format
-    (``t_s``, ``x_m``, ``depth_m``), depth = int alpha dV / (column length x mesh depth)."""
-    edges = plan.column_edges()
+    """The gauges' depth records from postProcessing/gauges/0/alpha.suspension (the probes):
+    long format (``t_s``, ``x_m``, ``depth_m``), the depth of :func:`bed_layer_depth`."""
+    path = case / "postProcessing" / "gauges" / "0" / "alpha.suspension"
+    if not path.is_file():
+        raise FricollError(f"{path}: missing (the gauges wrote nothing)")
+    data = np.loadtxt(path, comments="#", ndmin=2)
+    n = gauge_rows(plan)
+    if data.shape[1] != 1 + n * len(plan.gauges):
+        raise FricollError(f"{path}: {data.shape[1] - 1} probes for {n * len(plan.gauges)}")
     ts, xs, ds = [], [], []
-    for g, col in zip(plan.gauges, plan.gauge_columns(), strict=True):
-        path = case / "postProcessing" / gauge_name(g) / "0" / "volFieldValue.dat"
-        if not path.is_file():
-            raise FricollError(f"{path}: missing (the gauge at {g:g} m wrote nothing)")
-        data = np.loadtxt(path, comments="#", ndmin=2)
-        area = float(edges[col + 1] - edges[col]) * plan.cell_size
+    for i, g in enumerate(plan.gauges):
         ts.append(data[:, 0])
         xs.append(np.full(len(data), g))
-        ds.append(data[:, 1] / area)
+        ds.append(bed_layer_depth(data[:, 1 + i * n : 1 + (i + 1) * n], plan.rows))
     return {"t_s": np.concatenate(ts), "x_m": np.concatenate(xs), "depth_m": np.concatenate(ds)}
+
+
+def outflow_volume(case: Path, patch: str) -> float:
+    """The suspension's volume that left through ``patch`` [m^3 of the 2-D mesh]: its flux
+    (postProcessing/<patch>Outflow/0/surfaceFieldValue.dat, one row per time step, the flux
+    of the step ending at the row's time) times the step."""
+    path = case / "postProcessing" / f"{patch}Outflow" / "0" / "surfaceFieldValue.dat"
+    if not path.is_file():
+        raise FricollError(f"{path}: missing (the {patch}'s outflow was not recorded)")
+    data = np.loadtxt(path, comments="#", ndmin=2)
+    if data.size == 0:
+        return 0.0
+    t = data[:, 0]
+    dt = np.diff(np.concatenate([[0.0], t]))
+    return float(np.sum(data[:, 1] * dt))
 
 
 def arrival_times(gauges: dict[str, np.ndarray], plan: FlumePlan) -> list[float | None]:
@@ -589,8 +643,15 @@ def evaluate_flume(
     dt_tail = times[-1] - times[i_tail]
     tail_speed = float((s_front[-1] - s_front[i_tail]) / dt_tail) if dt_tail > 0 else 0.0
     total_area = float((final * cols).sum())
+    v0 = monitor.volumes[0]
+    out_end, out_top = outflow_volume(case, "outlet"), outflow_volume(case, "atmosphere")
     summary: dict[str, Any] = {
         **common_summary(scene, "flume", monitor, plan.cells),
+        # the suspension's volume conserved: what is in the domain and what left through the
+        # open outlet and top (docs/model.md section 14)
+        "mass_rel_error": (monitor.volumes[-1] + out_end + out_top - v0) / v0,
+        "outflow_outlet_rel": out_end / v0,
+        "outflow_atmosphere_rel": out_top / v0,
         **seed_theory_needs(scene, front_speed),
         "front_speed_m_s": front_speed,
         "runout_m": runout,
@@ -604,6 +665,7 @@ def evaluate_flume(
         "deposit_max_thickness_on_pad_m": float(final[on_pad].max()) if on_pad.any() else 0.0,
         "front_speed_final_m_s": tail_speed,
         "reached_domain_end": bool(s_front.max() >= plan.bed_end - plan.cell_size),
+        "volume_in_domain_rel": (monitor.volumes[-1] - v0) / v0,
         "release_volume_m3": plan.release_volume,
         "release_thickness_m": plan.release_thickness,
         "release_length_m": plan.release_length,
@@ -721,10 +783,10 @@ def run_flume(
     summary, front, deposit, gauges, frames = evaluate_flume(scene, local, plan, monitor)
     timings["read_results_s"] = time.perf_counter() - t
     lost = summary["mass_rel_error"]
-    if abs(lost) > MASS_TOLERANCE and not summary["reached_domain_end"]:
+    if abs(lost) > MASS_TOLERANCE:
         raise SolverError(
-            f"ran away: the grains' volume changed by {lost:.3g} (allowed {MASS_TOLERANCE:g} "
-            "while no grains reach the outlet)",
+            f"ran away: the grains' volume, counted with what left through the outlet and the "
+            f"top, changed by {lost:.3g} (allowed {MASS_TOLERANCE:g})",
             solve.command,
             local,
             solve.log,
