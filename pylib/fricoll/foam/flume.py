@@ -425,7 +425,8 @@ BED_LAYER_ALPHA = 0.5
 def gauge_rows(plan: FlumePlan) -> int:
     """How many rows of cells, from the bed, each gauge probes."""
     tops = np.cumsum(plan.rows)
-    return int(min(len(plan.rows), np.searchsorted(tops, GAUGE_PROBE_HEIGHT * plan.height) + 1))
+    below = int(np.searchsorted(tops, GAUGE_PROBE_HEIGHT * plan.height)) + 1
+    return min(len(plan.rows), below)
 
 
 def gauge_functions(plan: FlumePlan) -> str:
