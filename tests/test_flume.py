@@ -127,7 +127,7 @@ def test_unrolled_bed_keeps_the_bend_and_the_distances() -> None:
     assert plan.bend_end - plan.bend_start == pytest.approx(plan.radius * math.radians(29.0))
     # along the nominal bed: the gauges where they are; the pad's end pad_length past the break
     assert plan.polyline_distance(32.0) == pytest.approx(32.0)
-    assert plan.polyline_distance(plan.bed_end) == pytest.approx(95.0 + 30.0)
+    assert plan.polyline_distance(plan.bed_end) == pytest.approx(95.0 + plan.pad_length)
     assert plan.polyline_distance(plan.bend_end) == pytest.approx(95.0 + setback)
     assert plan.slope_profile() == ((plan.bend_start, 31.0), (plan.bend_end, 2.0))
     edges = plan.column_edges()
