@@ -300,3 +300,17 @@ def test_parallel_flume_gives_the_serial_surge(
         assert b == pytest.approx(a, abs=5 * dt)
     assert s2["front_final_m"] == pytest.approx(s1["front_final_m"], abs=2 * s1["cell_size_m"])
     assert (tmp_path / "par" / "gauges.csv").is_file()
+
+
+def test_front_is_the_far_edge_of_the_body_not_a_patch_ahead() -> None:
+    from fricoll.foam.flume import front_position
+
+    plan = plan_flume(parse_scene(_small(), source="s.toml"))
+    edges = plan.column_edges()
+    dn = plan.rows[0]
+    th = np.zeros(plan.cells_along)
+    th[10:20] = 5 * dn  # the body
+    th[20:23] = 0.6 * dn  # its thin front, still part of it
+    th[40:42] = dn  # a patch ahead
+    assert front_position(th, plan, edges) == pytest.approx(edges[23])
+    assert front_position(np.zeros(plan.cells_along), plan, edges) == edges[0]

@@ -527,9 +527,16 @@ def thickness(alpha: np.ndarray, plan: FlumePlan, index: np.ndarray) -> np.ndarr
 
 
 def front_position(th: np.ndarray, plan: FlumePlan, edges: np.ndarray) -> float:
-    """s of the front [m]: the far edge of the last column holding FRONT_CELLS bed cells."""
-    cols = np.nonzero(th >= FRONT_CELLS * plan.rows[0])[0]
-    return float(edges[cols.max() + 1]) if cols.size else float(edges[0])
+    """s of the front [m]: the far edge of the run of columns, each holding FRONT_CELLS bed
+    cells of suspension, that contains the thickest column (patches ahead of it, such as a
+    dilute cloud's grains gathered at the outlet, are not the flow's front)."""
+    on = th >= FRONT_CELLS * plan.rows[0]
+    j = int(np.argmax(th))
+    if not on[j]:
+        return float(edges[0])
+    ahead = np.nonzero(~on[j:])[0]
+    last = j + (int(ahead[0]) - 1 if ahead.size else len(th) - 1 - j)
+    return float(edges[last + 1])
 
 
 def bed_layer_depth(alpha: np.ndarray, rows: np.ndarray) -> np.ndarray:
