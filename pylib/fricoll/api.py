@@ -439,7 +439,8 @@ def _run_collapse(
 ) -> dict[str, Any]:
     """The column collapse: run, then front.csv, deposit.csv, history.csv, the final state
     and the animation into the attempt folder."""
-    from fricoll.foam.collapse import csv_bytes, run_collapse
+    from fricoll.foam.collapse import run_collapse
+    from fricoll.foam.interfoam import csv_bytes
 
     run = run_collapse(
         sc,
@@ -482,8 +483,8 @@ def _run_flume(
 ) -> dict[str, Any]:
     """The flume surge: run, then front.csv, deposit.csv, gauges.csv, history.csv, the final
     state and the animation into the attempt folder."""
-    from fricoll.foam.collapse import csv_bytes
     from fricoll.foam.flume import run_flume
+    from fricoll.foam.interfoam import csv_bytes
 
     run = run_flume(
         sc,

@@ -33,9 +33,12 @@ from fricoll.foam.case import CodedSource, _num, coded_source, write_case
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.fields import read_field, time_dirs
 from fricoll.foam.interfoam import (
+    CLOSURE_WORDS,
     InterMonitor,
-    bound_problems,
+    check_bounded,
     common_summary,
+    decompose_dict,
+    donor_column,
     run_interfoam,
     run_summary,
 )
@@ -79,8 +82,6 @@ BLOW_UP_FACTOR = 10.0
 #: frictional-collisional collapse lost 1.4e-2 while its grains flew at 20 m/s; the tallest
 #: mu(I) column 5.4e-4: docs/model.md section 13)
 MASS_TOLERANCE = 1e-3
-#: the shipped scene whose steady column compiles a missing library
-COMPILE_SCENE = "glass-beads-water"
 #: the band around the laws of Lajeunesse et al. (2005) a run is said to agree within [-]
 LAW_BAND = 0.25
 #: the part of the run at its end over which the front's speed is measured
@@ -197,13 +198,6 @@ _GROUPS = (
     ),
 )  # fmt: skip
 
-_CLOSURE_WORDS = {
-    "frictional-collisional": "frictionalCollisional",
-    "mu-i": "muI",
-    "newtonian": "newtonian",
-    "bingham": "bingham",
-}
-
 
 def collapse_values(scene: Scene, plan: CollapsePlan) -> dict[str, str]:
     """Every entry of the collapse's ``system/sceneValues``: OpenFOAM name -> text."""
@@ -250,7 +244,7 @@ def collapse_values(scene: Scene, plan: CollapsePlan) -> dict[str, str]:
     out = {k: _num(k, v) for k, v in numbers.items()}
     out["cellsX"] = str(plan.cells_x)
     out["cellsY"] = str(plan.cells_y)
-    out["closure"] = _CLOSURE_WORDS[mod.closure]
+    out["closure"] = CLOSURE_WORDS[mod.closure]
     out["shearRateStencil"] = SHEAR_RATE_STENCIL
     out["transposeTerm"] = "yes" if TRANSPOSE_TERM else "no"
     out["nCorrectors"] = str(plan.correctors)
@@ -277,21 +271,6 @@ def write_collapse_case(
     if parallel > 1:
         (case / "system" / "decomposeParDict").write_text(decompose_dict(parallel))
     return case
-
-
-def decompose_dict(n: int) -> str:
-    """``system/decomposeParDict``: ``n`` strips along the bed (method simple, x split), so
-    that every column of cells, whose weight bounds the pressure, stays on one processor."""
-    from fricoll.foam.case import foam_header
-
-    return (
-        foam_header("decomposeParDict", location="system")
-        + f"\nnumberOfSubdomains {int(n)};\n\nmethod          simple;\n\n"
-        "simpleCoeffs\n{\n"
-        f"    n           ({int(n)} 1 1);   // x along the bed: whole columns per processor\n"
-        "    delta       0.001;\n}\n\n"
-        "// ************************************************************************* //\n"
-    )
 
 
 def lajeunesse_runout(a: float) -> float:
@@ -408,14 +387,6 @@ def evaluate_collapse(
     return summary, front, deposit, frames
 
 
-def check_bounded(monitor: InterMonitor, solve: Any, case: Path) -> None:
-    """Raise SolverError (the case kept) when alpha left [0, 1] or the Courant number 1."""
-    if problems := bound_problems(monitor):
-        raise SolverError(
-            "diverged: " + "; ".join(problems), solve.command, case, solve.log, solve.tail
-        )
-
-
 def run_collapse(
     scene: Scene,
     case: Path,
@@ -454,7 +425,7 @@ def run_collapse(
         env,
         case,
         code,
-        _donor_column(code),
+        donor_column(code),
         monitor,
         scene.name,
         timings,
@@ -484,26 +455,3 @@ def run_collapse(
     summary.update(run_summary(compiled, env, timings, parallel=parallel))
     history = {"t_s": np.asarray(monitor.times), "volume_m3": np.asarray(monitor.volumes)}
     return CollapseRun(local, summary, front, deposit, frames, plan, history)
-
-
-def _donor_column(code: CodedSource) -> Callable[[Path], Path]:
-    """Writes, into a folder, the steady column that compiles a missing library: a shipped
-    scene's (COMPILE_SCENE), as the collapse has no steady column of its own."""
-
-    def write(tmp: Path) -> Path:
-        from fricoll.base.resources import example_scenes
-        from fricoll.core.scene import load_scene
-
-        return write_case(load_scene(example_scenes()[COMPILE_SCENE]), tmp / "column", code)
-
-    return write
-
-
-def csv_bytes(columns: dict[str, np.ndarray]) -> bytes:
-    """A CSV file of equal-length columns, the header from the keys."""
-    import io
-
-    buf = io.StringIO()
-    data = np.column_stack(list(columns.values()))
-    np.savetxt(buf, data, delimiter=",", header=",".join(columns), comments="", fmt="%.12g")
-    return buf.getvalue().encode()

@@ -37,13 +37,15 @@ from fricoll.base.resources import foamcase_dir
 from fricoll.core import theory as th
 from fricoll.core.scene import Scene
 from fricoll.foam.case import CodedSource, _num, coded_source, foam_header, write_case
-from fricoll.foam.collapse import _CLOSURE_WORDS, _donor_column
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.fields import read_field, time_dirs
 from fricoll.foam.interfoam import (
+    CLOSURE_WORDS,
     InterMonitor,
-    bound_problems,
+    check_bounded,
     common_summary,
+    decompose_dict,
+    donor_column,
     run_interfoam,
     run_summary,
 )
@@ -106,6 +108,7 @@ class FlumePlan:
     cell_size: float  #: along the bed (slope block) [m]
     rows: np.ndarray  #: the cell rows' heights normal to the bed, bed first [m]
     rows_fine: int
+    expansion: float  #: blockMesh's last/first of the graded rows [-]
     cells_along: int
     height: float  #: domain_height [m]
     gauges: tuple[float, ...]  #: [m from the gate]
@@ -226,7 +229,7 @@ def plan_flume(scene: Scene) -> FlumePlan:
     assert sc.domain_height and sc.gauges is not None and sc.pad_slope is not None
     assert ch.width is not None and ch.wall_friction is not None
     g, h_g = ch.gravity, ch.depth
-    rows, n_fine, _ = graded_rows(sc.fine_height, sc.cell_height, sc.domain_height)
+    rows, n_fine, expansion = graded_rows(sc.fine_height, sc.cell_height, sc.domain_height)
     dtheta = math.radians(ch.slope - sc.pad_slope)
     setback = sc.bend_radius * math.tan(dtheta / 2.0)
     bed = sc.release_length + sc.channel_length - 2 * setback + sc.bend_radius * dtheta
@@ -246,6 +249,7 @@ def plan_flume(scene: Scene) -> FlumePlan:
         cell_size=sc.cell_size,
         rows=rows,
         rows_fine=n_fine,
+        expansion=expansion,
         cells_along=max(8, round(bed / sc.cell_size)),
         height=sc.domain_height,
         gauges=tuple(sc.gauges),
@@ -318,9 +322,6 @@ def flume_values(scene: Scene, plan: FlumePlan) -> dict[str, str]:
     viscous = mod.closure in ("newtonian", "bingham")
     n_rows = len(plan.rows)
     fine = float(plan.rows[: plan.rows_fine].sum())
-    _, _, expansion = graded_rows(
-        fine, fine / plan.rows_fine, plan.height
-    )  # the same rows as the plan's
     g_n = ch.gravity * math.cos(math.radians(plan.slope))
     numbers = {
         "mixtureDensity": m.mixture_density,
@@ -359,7 +360,7 @@ def flume_values(scene: Scene, plan: FlumePlan) -> dict[str, str]:
         "fineCellFraction": plan.rows_fine / n_rows,
         "gradedFraction": 1.0 - fine / plan.height,
         "gradedCellFraction": (n_rows - plan.rows_fine) / n_rows,
-        "gradedExpansion": expansion,
+        "gradedExpansion": plan.expansion,
         "endTime": plan.end_time,
         "deltaT": FIRST_STEP,
         "writeInterval": plan.write_interval,
@@ -378,7 +379,7 @@ def flume_values(scene: Scene, plan: FlumePlan) -> dict[str, str]:
     out["bedSlopeX"] = "(" + " ".join(_num("bedSlopeX", x) for x, _ in profile) + ")"
     out["bedSlopeAngle"] = "(" + " ".join(_num("bedSlopeAngle", t) for _, t in profile) + ")"
     out["rows"] = str(n_rows)
-    out["closure"] = _CLOSURE_WORDS[mod.closure]
+    out["closure"] = CLOSURE_WORDS[mod.closure]
     out["shearRateStencil"] = SHEAR_RATE_STENCIL
     out["transposeTerm"] = "yes" if TRANSPOSE_TERM else "no"
     out["nCorrectors"] = str(CORRECTORS)
@@ -501,8 +502,6 @@ def write_flume_case(
     p_rgh.write_text(p_rgh_field(scene, plan, p_rgh.read_text()))
     (case / "system" / "gaugeFunctions").write_text(gauge_functions(plan))
     if parallel > 1:
-        from fricoll.foam.collapse import decompose_dict
-
         (case / "system" / "decomposeParDict").write_text(decompose_dict(parallel))
     return case
 
@@ -769,7 +768,7 @@ def run_flume(
         env,
         case,
         code,
-        _donor_column(code),
+        donor_column(code),
         monitor,
         scene.name,
         timings,
@@ -780,10 +779,7 @@ def run_flume(
         parallel=parallel,
         before_fields=("topoSet",),
     )
-    if problems := bound_problems(monitor):
-        raise SolverError(
-            "diverged: " + "; ".join(problems), solve.command, case, solve.log, solve.tail
-        )
+    check_bounded(monitor, solve, case)
     if parallel > 1:
         timings["reconstructPar_s"] = run_app(env, "reconstructPar", case).wall_time_s
     local, _ = finish_case(env, case, False, collect, timings)

@@ -1,7 +1,10 @@
-"""What every interFoam scenario (``foam/surge.py``, ``foam/collapse.py``) shares: the monitor of
-interFoam's output, the progress bar on simulated time, the run from a written case to the
-solved one (library, ``0/``, blockMesh, setFields, the solver serial or parallel, its end time
-checked), the bounds a finished run must keep, and the summary keys common to every kind.
+"""What every interFoam scenario (``foam/surge.py``, ``foam/collapse.py``, ``foam/flume.py``)
+shares: the monitor of interFoam's output, the progress bar on simulated time, the run from a
+written case to the solved one (library, ``0/``, blockMesh, setFields, the solver serial or
+parallel, its end time checked), the bounds a finished run must keep (and the SolverError when
+it did not), the summary keys common to every kind, the closure words of the coded source, the
+decomposition in strips along the bed, the donor column that compiles a missing library, and
+the CSV writer of the scenario outputs.
 """
 
 from __future__ import annotations
@@ -16,9 +19,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from fricoll.base.errors import SolverError
+from fricoll.base.resources import example_scenes
 from fricoll.core.scene import Scene
-from fricoll.foam.case import CodedSource
+from fricoll.foam.case import CodedSource, foam_header, write_case
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.library_cache import ensure_library
 from fricoll.foam.runner import AppRun, run_app, run_solver
@@ -195,3 +201,59 @@ def run_summary(
         **extra,
         "timings_s": timings,
     }
+
+
+#: the shipped scene whose steady column compiles a missing library
+COMPILE_SCENE = "glass-beads-water"
+
+
+#: the coded source's word for each [model] closure
+CLOSURE_WORDS = {
+    "frictional-collisional": "frictionalCollisional",
+    "mu-i": "muI",
+    "newtonian": "newtonian",
+    "bingham": "bingham",
+}
+
+
+def check_bounded(monitor: InterMonitor, solve: Any, case: Path) -> None:
+    """Raise SolverError (the case kept) when alpha left [0, 1] or the Courant number 1."""
+    if problems := bound_problems(monitor):
+        raise SolverError(
+            "diverged: " + "; ".join(problems), solve.command, case, solve.log, solve.tail
+        )
+
+
+def decompose_dict(n: int) -> str:
+    """``system/decomposeParDict``: ``n`` strips along the bed (method simple, x split), so
+    that every column of cells, whose weight bounds the pressure, stays on one processor."""
+    return (
+        foam_header("decomposeParDict", location="system")
+        + f"\nnumberOfSubdomains {int(n)};\n\nmethod          simple;\n\n"
+        "simpleCoeffs\n{\n"
+        f"    n           ({int(n)} 1 1);   // x along the bed: whole columns per processor\n"
+        "    delta       0.001;\n}\n\n"
+        "// ************************************************************************* //\n"
+    )
+
+
+def donor_column(code: CodedSource) -> Callable[[Path], Path]:
+    """Writes, into a folder, the steady column that compiles a missing library: a shipped
+    scene's (COMPILE_SCENE), as a scenario has no steady column of its own."""
+
+    def write(tmp: Path) -> Path:
+        from fricoll.core.scene import load_scene
+
+        return write_case(load_scene(example_scenes()[COMPILE_SCENE]), tmp / "column", code)
+
+    return write
+
+
+def csv_bytes(columns: dict[str, np.ndarray]) -> bytes:
+    """A CSV file of equal-length columns, the header from the keys."""
+    import io
+
+    buf = io.StringIO()
+    data = np.column_stack(list(columns.values()))
+    np.savetxt(buf, data, delimiter=",", header=",".join(columns), comments="", fmt="%.12g")
+    return buf.getvalue().encode()
