@@ -64,6 +64,14 @@ def _data(**scenario: object) -> dict:
             ["[channel] wall_friction = -0.1", "0 or [1e-06, 10]"],
         ),
         ({"channel": {"sidewall": "smooth"}}, ["[channel] sidewall", "no cross-section keys"]),
+        (
+            {"scenario": {"percolation_velocity": -1.0}},
+            ["[scenario] percolation_velocity = -1.0", "0 or [1e-06, 1000] m/s", "Darcy"],
+        ),
+        (
+            {"scenario": {"percolation_velocity": 1e-9}},
+            ["[scenario] percolation_velocity = 1e-09", "0: none"],
+        ),
     ],
 )
 def test_bad_collapse_scenes_are_refused_with_the_key(change: dict, words: list[str]) -> None:
@@ -89,11 +97,44 @@ def test_shipped_scene_defaults_follow_the_column() -> None:
     assert s.solver.viscosity_cap == 100.0 and sc.column_bound == 1.0
     plan = plan_collapse(s)
     tff = math.sqrt(h0 / s.channel.gravity)
-    assert plan.end_time == pytest.approx(6 * tff) and plan.free_fall_time == pytest.approx(tff)
+    assert plan.end_time == pytest.approx(10 * tff) and plan.free_fall_time == pytest.approx(tff)
     assert plan.viscosity_cap == pytest.approx(100 * math.sqrt(9.81 * h0**3))
     assert plan.aspect_ratio == pytest.approx(0.5)
     assert plan.length == pytest.approx(plan.cells_x * plan.cell)
     assert plan.correctors == max(4, math.ceil(h0 / plan.cell / 5 - 1e-9))  # 20 cells: 4
+
+
+def test_the_airs_percolation_defaults_to_darcy_through_the_grains(tmp_path: Path) -> None:
+    """[scenario] percolation_velocity: by default Darcy's flux of the grains' buoyant weight
+    with the Kozeny-Carman permeability (Carman's specific-surface form here), in the
+    sceneValues the coded source reads; 0 turns it off; the flume's fvOptions has none."""
+    glass = load_scene(GLASS)
+    m, g = glass.material, glass.channel.gravity
+    eps, surface = 1.0 - m.solid_fraction, 6.0 / m.particle_diameter
+    k = eps**3 / (5.0 * surface**2 * m.solid_fraction**2)
+    w = k * m.solid_fraction * (m.particle_density - m.fluid_density) * g / m.fluid_viscosity
+    assert glass.scenario.percolation_velocity == pytest.approx(w, rel=5e-3)  # 3 digits
+    assert ("scenario.percolation_velocity", glass.scenario.percolation_velocity) in (
+        glass.defaults_used
+    )
+    plan = plan_collapse(glass)
+    case = write_collapse_case(glass, tmp_path / "g", plan)
+    values = (case / "system" / "sceneValues").read_text()
+    assert f"percolationVelocity     {glass.scenario.percolation_velocity:g};" in values
+    assert "$percolationVelocity" in (case / "system" / "fvOptions").read_text()
+    d = tomllib.loads(GLASS.read_text())
+    d["scenario"]["percolation_velocity"] = 0.0
+    off = parse_scene(d, source="g.toml")
+    assert plan_collapse(off).percolation_velocity == 0.0
+    off_case = write_collapse_case(off, tmp_path / "o", plan_collapse(off))
+    assert "percolationVelocity     0.0;" in (off_case / "system" / "sceneValues").read_text()
+    # Lagree's 5 mm grains let the air out 19 times as fast (d^2)
+    wide = load_scene(SCENE)
+    assert wide.scenario.percolation_velocity == pytest.approx(
+        glass.scenario.percolation_velocity * (5e-3 / 1.15e-3) ** 2, rel=1e-2
+    )
+    flume = (REPO / "foamcase" / "surge" / "flume" / "system" / "fvOptions").read_text()
+    assert "percolation" not in flume
 
 
 def test_sidewalls_enter_the_case_only_when_the_scene_has_them(tmp_path: Path) -> None:
@@ -264,9 +305,15 @@ def test_glass_beads_in_their_channel_sit_within_the_laws_of_lajeunesse(
     assert walls["alpha_min"] > -1e-3 and walls["alpha_max"] < 1 + 1e-3
     assert abs(walls["mass_rel_error"]) < 1e-6 and not walls["reached_domain_end"]
     assert walls["front_speed_final_m_s"] < 1e-2 * math.sqrt(9.81 * 0.15)
-    assert walls["within_law_band"] and walls["trapped_air_rel"] < 0.05
+    assert walls["within_law_band"] and walls["trapped_air_rel"] < 1e-3
     for key in ("runout_over_law", "final_height_over_law"):
         assert abs(walls[key] - 1) <= walls["law_band"]
+    # without the air's percolation VOF keeps air pockets under the deposit
+    d["scenario"]["percolation_velocity"] = 0.0
+    kept = run(d, tmp_path / "kept", env=foam, progress=False, plot=False).summary
+    assert kept["percolation_velocity_m_s"] == 0.0 and abs(kept["mass_rel_error"]) < 1e-6
+    assert kept["trapped_air_rel"] > 10 * max(walls["trapped_air_rel"], 1e-4)
+    del d["scenario"]["percolation_velocity"]
     del d["channel"]["width"], d["channel"]["wall_friction"]
     wide = run(d, tmp_path / "wide", env=foam, progress=False, plot=False).summary
     assert wide["channel_width_m"] is None and wide["wall_friction"] is None

@@ -75,6 +75,7 @@ ZERO_WHEN_UNUSED = (
     "slope",  # the collapse's horizontal bed
     "pressureFloor",  # the collapse's default: no floor
     "columnBound",  # 0: no bound
+    "percolationVelocity",  # 0: VOF keeps the air pockets
 )
 PER_KEY = settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
 

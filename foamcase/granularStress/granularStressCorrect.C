@@ -18,10 +18,12 @@
 //    the column's bed area) is compared with the previous iteration's; after
 //    "dischargeChecks" consecutive iterations with a relative change below
 //    "dischargeTolerance" the run writes its fields and ends.
-// 0. Free-surface scenarios ("normalStress pressure", interFoam): only the
-//    report of the discharge and the suspension volume, once per time step.
+// 0. Free-surface scenarios ("normalStress pressure", interFoam): the air's
+//    percolation through dry grains (percolationVelocity, none by default) and
+//    the report of the discharge and the suspension volume, once per time step.
 if (coeffs_.getOrDefault<word>("normalStress", "overburden") == "pressure")
 {
+    fricoll::percolateAir(coeffs_, mesh_);
     fricoll::reportScenario(coeffs_, mesh_, fld);
     return;
 }

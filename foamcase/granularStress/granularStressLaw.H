@@ -826,6 +826,105 @@ inline void addPressureBasedStress
 //- Once per time step of a free-surface scenario: the discharge per unit
 //  width int(alpha U & e) dV / bedArea [m^2/s] and the suspension volume
 //  int(alpha) dV [m^3], printed as "fricoll: time T discharge q volume V"
+//- Air percolating up through dry grains ("percolationVelocity" w > 0 [m/s],
+//  0 or absent: nothing). VOF keeps any air the flow closes over (at the
+//  foot of a collapsing column, under an overriding front) as a pocket; the
+//  air between real dry grains leaves it through the pores, at the Darcy
+//  flux w of the grains' buoyant weight (docs/model.md section 13). Once per
+//  time step, in every column of cells along "columnDirection", suspension
+//  moves down through each face between cells, upper u and lower l, by the
+//  volume flux w max(2 alpha_u - 1, 0) (1 - alpha_l) (explicit, upwind:
+//  nothing where the air is above the suspension, the ordinary free surface,
+//  nor from the half-filled cells of a steep diffuse surface, where the air
+//  is beside the grains), sub-cycled so that w dt/h <= 1/2 (alpha stays in
+//  [0, 1]). The suspension's volume is moved, never made or lost. The
+//  mixture's density "rho" and the second phase fraction "secondAlphaField"
+//  follow.
+inline void percolateAir(const dictionary& dict, const fvMesh& mesh)
+{
+    const scalar w = dict.getOrDefault<scalar>("percolationVelocity", 0);
+    if (!(w >= 0))
+    {
+        FatalIOErrorInFunction(dict)
+            << "entry 'percolationVelocity' = " << w << " must be >= 0"
+            << exit(FatalIOError);
+    }
+    static label lastIndex = -1;
+    const Time& runTime = mesh.time();
+    if (w == 0 || runTime.timeIndex() == lastIndex)
+    {
+        return;
+    }
+    lastIndex = runTime.timeIndex();
+    static autoPtr<GravityColumns> columns;
+    if (!columns.valid())
+    {
+        columns.reset
+        (
+            new GravityColumns(mesh, dict.get<vector>("columnDirection"))
+        );
+    }
+    volScalarField& alpha = const_cast<volScalarField&>
+    (
+        mesh.lookupObject<volScalarField>(dict.get<word>("alphaField"))
+    );
+    scalarField& a = alpha.primitiveFieldRef();
+    const scalarField& h = columns->height;
+    const labelList& order = columns->order;
+    const labelList& start = columns->start;
+    const scalar dt = runTime.deltaTValue();
+    const label nSub =
+        max(label(1), label(std::ceil(2*w*dt/max(gMin(h), VSMALL))));
+    const scalar dts = dt/nSub;
+    scalar moved = 0;
+    for (label c = 0; c + 1 < start.size(); ++c)
+    {
+        for (label s = 0; s < nSub; ++s)
+        {
+            // fluxes from the old values of the sub-step, then applied
+            for (label i = start[c]; i + 1 < start[c + 1]; ++i)
+            {
+                const label up = order[i];
+                const label lo = order[i + 1];
+                const scalar au = min(max(a[up], scalar(0)), scalar(1));
+                const scalar al = min(max(a[lo], scalar(0)), scalar(1));
+                // the upper cell's weight max(2 alpha_u - 1, 0): none from
+                // the half-filled cells of a steep diffuse surface, where the
+                // air is beside the grains, not under them
+                const scalar f = w*dts*max(2*au - 1, scalar(0))*(1 - al);   // [m]
+                if (f > 0)
+                {
+                    const scalar fMax = min(au*h[up], (1 - al)*h[lo]);
+                    const scalar df = min(f, fMax);
+                    a[up] -= df/h[up];
+                    a[lo] += df/h[lo];
+                    moved += df*mesh.V()[lo]/h[lo];
+                }
+            }
+        }
+    }
+    if (mesh.foundObject<volScalarField>("rho"))
+    {
+        volScalarField& rho =
+            const_cast<volScalarField&>(mesh.lookupObject<volScalarField>("rho"));
+        const scalar rho1 = dict.get<scalar>("mixtureDensity");
+        const scalar rho2 = dict.get<scalar>("airDensity");
+        rho.primitiveFieldRef() = rho1*a + rho2*(1 - a);
+        rho.correctBoundaryConditions();
+    }
+    alpha.correctBoundaryConditions();
+    const word second(dict.getOrDefault<word>("secondAlphaField", word::null));
+    if (!second.empty() && mesh.foundObject<volScalarField>(second))
+    {
+        volScalarField& alpha2 =
+            const_cast<volScalarField&>(mesh.lookupObject<volScalarField>(second));
+        alpha2 = 1.0 - alpha;
+    }
+    Info<< "fricoll: percolation " << returnReduce(moved, sumOp<scalar>())
+        << " m^3 in " << nSub << " sub-steps" << nl;
+}
+
+
 inline void reportScenario
 (
     const dictionary& dict,

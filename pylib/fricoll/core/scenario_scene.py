@@ -21,11 +21,16 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from fricoll.core.percolation import percolation_velocity
+
 SCENARIO_KINDS = ("uniform", "collapse", "flume")
 #: keys each kind takes besides the common ones
 KIND_KEYS = {
     "uniform": ("air_height", "cells_depth"),
-    "collapse": ("column_length", "cell_size", "domain_length", "domain_height", "column_bound"),
+    "collapse": (
+        "column_length", "cell_size", "domain_length", "domain_height", "column_bound",
+        "percolation_velocity",
+    ),
     "flume": (
         "channel_length", "pad_slope", "pad_length", "bend_radius", "release_length", "gauges",
         "cell_size", "cell_height", "fine_height", "domain_height",
@@ -280,6 +285,18 @@ def scenario_defaults(values: dict[str, dict[str, Any]]) -> list[tuple[str, str,
         default("domain_length", _round(l0 * (1.0 + 3.0 * runout) + 4 * cell))
         default("domain_height", _round(1.2 * h0 + 4 * cell))
         default("column_bound", COLLAPSE_COLUMN_BOUND)
+        # the air's escape through the grains: Darcy's flux with the Kozeny-Carman permeability
+        # (a solid fraction outside (0, 1) is refused by the physics check after the defaults)
+        from fricoll.core.scene import GRAVITY, PERCOLATION_MAX
+
+        m = values["material"]
+        if 0.0 < m["solid_fraction"] < 1.0 and m["fluid_viscosity"] > 0.0:
+            w = percolation_velocity(
+                m["particle_diameter"], m["solid_fraction"], m["particle_density"],
+                m["fluid_density"], m["fluid_viscosity"], ch.get("gravity", GRAVITY),
+            )  # fmt: skip
+            # within the key's range (a loose packing's flux is fast beyond any step anyway)
+            default("percolation_velocity", _round(min(max(w, 1e-6), PERCOLATION_MAX)))
         if "viscosity_cap" not in values["solver"]:
             out.append(("solver", "viscosity_cap", COLLAPSE_VISCOSITY_CAP))
         return out

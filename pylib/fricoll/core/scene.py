@@ -195,6 +195,7 @@ class Scenario:
     domain_length: float | None = None  #: collapse: the bed's length from the back wall [m]
     domain_height: float | None = None  #: collapse, flume: bed to the top of the air [m]
     column_bound: float | None = None  #: collapse: beta of the pressure's column bound [-]
+    percolation_velocity: float | None = None  #: collapse: the air's Darcy flux, 0: none [m/s]
     channel_length: float | None = None  #: flume: the gate to the slope break, along the bed [m]
     pad_slope: float | None = None  #: flume: the runout pad's slope [deg]
     pad_length: float | None = None  #: flume: the slope break to the pad's end [m]
@@ -325,6 +326,20 @@ def _between(
 
 def _closed(lo: float, hi: float, reason: str, unit: str = "") -> _Check:
     return _between(lo, hi, reason, lo_open=False, hi_open=False, unit=unit)
+
+
+PERCOLATION_MAX = 1e3  #: the largest [scenario] percolation_velocity [m/s]
+
+
+def _percolation_check(v: float) -> tuple[str, str] | None:
+    """0 (none) or 1e-6 ... 1e3 m/s: the air's Darcy flux up through the grains."""
+    if v == 0.0 or 1e-6 <= v <= PERCOLATION_MAX:
+        return None
+    return (
+        "0 or [1e-06, 1000] m/s",
+        "the air's Darcy flux up through dry grains, out of the pockets the flow closes over "
+        "(0: none, VOF keeps them; default: Kozeny-Carman from [material])",
+    )
 
 
 def _column_bound_check(v: float) -> tuple[str, str] | None:
@@ -680,6 +695,7 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
         "domain_length": (_NUM, _closed(1e-4, 1e4, "the bed's length from the back wall", "m")),
         "domain_height": (_NUM, _closed(1e-4, 1e3, "the domain's height above the bed", "m")),
         "column_bound": (_NUM, _column_bound_check),
+        "percolation_velocity": (_NUM, _percolation_check),
         "channel_length": (
             _NUM,
             _closed(1.0, 1e5, "the flume's length from the gate to the slope break", "m"),

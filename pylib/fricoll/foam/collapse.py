@@ -47,8 +47,10 @@ from fricoll.foam.interfoam import (
 from fricoll.foam.runner import finish_case, run_app
 from fricoll.foam.surge import AIR_DENSITY, AIR_VISCOSITY
 
-#: default end time in free-fall times sqrt(H0/g)
-END_TIMES = 6.0
+#: default end time in free-fall times sqrt(H0/g): the deposits without air pockets came to
+#: rest within 7.3 to 9.3 of them (glass beads, a = 0.5 to 7; at 6 the fronts of a = 0.5 and 3
+#: still moved: docs/model.md section 13)
+END_TIMES = 10.0
 #: frames (write times) when [scenario] write_interval is not given
 FRAMES = 60
 #: the largest time step in free-fall times (interFoam's Courant control acts below it)
@@ -56,11 +58,13 @@ MAX_DELTA_T_TIMES = 0.01
 #: the first time step, x maxDeltaT: a first step of maxDeltaT reached a Courant number of
 #: 1.14 from the column's start-up (interFoam then grows the step by 20 % at most per step)
 FIRST_STEP = 0.01
-#: the air's kinematic viscosity, x the real air's (0.18 Pa s): it damps interFoam's spurious
-#: air currents at the sloping diffuse interface, which otherwise drag the surface of the
-#: deposit (x1000 with FRACTION_SATURATION 0.5 still lost 0.03 H0 of height per 0.4 s); it also
-#: slows the collapse itself (runout at 0.4 s 1.60 against 1.85 L0): docs/model.md section 13
-AIR_VISCOSITY_FACTOR = 1.0e4
+#: the air's kinematic viscosity, x the real air's (1.5e-3 m^2/s): it damps interFoam's
+#: spurious air currents at the sloping diffuse interface, which otherwise drag the surface of
+#: the deposit. x 1e4 (before the air's percolation) also slowed the collapse: with the
+#: percolation the glass beads' fronts at a = 0.5, 3, 7 stopped at 0.88, 0.75, 0.84 x the law
+#: against 1.00, 0.83, 0.96 with x 100, which kept the heights within 2 % of the law
+#: (docs/model.md section 13)
+AIR_VISCOSITY_FACTOR = 1.0e2
 #: the face weight min(1, alpha_f/s) of the granular stress: the diffuse surface keeps its
 #: friction from alpha = 0.2 up
 FRACTION_SATURATION = 0.2
@@ -112,6 +116,7 @@ class CollapsePlan:
     correctors: int  #: interFoam's nCorrectors
     width: float | None = None  #: between the channel's sidewalls, None: infinitely wide [m]
     wall_friction: float = 0.0  #: the sidewalls' Coulomb coefficient mu_w [-]
+    percolation_velocity: float = 0.0  #: the air's Darcy flux up through the grains [m/s]
 
     @property
     def aspect_ratio(self) -> float:
@@ -163,6 +168,7 @@ def plan_collapse(scene: Scene) -> CollapsePlan:
         gravity=g,
         width=ch.width,
         wall_friction=ch.wall_friction or 0.0,
+        percolation_velocity=sc.percolation_velocity or 0.0,
     )
 
 
@@ -199,7 +205,7 @@ _GROUPS = (
         "air's weight [Pa/m], face weight saturation [-], shear-rate stencil",
         (
             "pressureFloor", "columnBound", "airWeight", "fractionSaturation",
-            "shearRateStencil", "transposeTerm", "nCorrectors",
+            "shearRateStencil", "transposeTerm", "nCorrectors", "percolationVelocity",
         ),
     ),
     SIDEWALL_GROUP,
@@ -247,6 +253,7 @@ def collapse_values(scene: Scene, plan: CollapsePlan) -> dict[str, str]:
         "columnBound": plan.column_bound,
         "airWeight": AIR_DENSITY * ch.gravity,
         "fractionSaturation": FRACTION_SATURATION,
+        "percolationVelocity": plan.percolation_velocity,
         **sidewall_numbers(plan.width, plan.wall_friction, ch.gravity, plan.column_height),
     }
     out = {k: _num(k, v) for k, v in numbers.items()}
@@ -400,6 +407,7 @@ def evaluate_collapse(
         "viscosity_cap_m2_s": plan.viscosity_cap,
         "shear_rate_floor_1_s": plan.shear_rate_floor,
         "column_bound": plan.column_bound,
+        "percolation_velocity_m_s": plan.percolation_velocity,
         "pressure_floor_Pa": plan.pressure_floor,
         "pressure_correctors": plan.correctors,
         "channel_width_m": plan.width,
