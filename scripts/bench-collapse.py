@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
 import shutil
 import subprocess
@@ -68,6 +69,7 @@ def one_run(base: dict[str, Any], out: Path, parallel: int = 1, **scenario: Any)
     return {
         "wall_s": time.perf_counter() - t,
         "busy": busy_since(t0),
+        **grain_fronts(out, s, base["material"]["particle_diameter"]),
         **{
             k: s[k]
             for k in (
@@ -76,6 +78,33 @@ def one_run(base: dict[str, Any], out: Path, parallel: int = 1, **scenario: Any)
             )
         },
     }  # fmt: skip
+
+
+#: the deposit's thicknesses, in grain diameters, at which the front is also read
+GRAINS = (1, 2, 5, 10)
+
+
+def grain_fronts(out: Path, s: dict[str, Any], d: float) -> dict[str, Any]:
+    """dL/L0 with the front where the final deposit (``deposit.csv``) is k grains thick, for k
+    in GRAINS (``front_<k>d_rel``), and the summary's trapped air."""
+    rows = (out / "deposit.csv").read_text().split("\n")[1:]
+    xs, th = zip(*(map(float, r.split(",")) for r in rows if r.strip()), strict=True)
+    l0, half = s["initial_length_m"], 0.5 * s["cell_size_m"]
+    fronts = {}
+    for k in GRAINS:
+        at = [x for x, h in zip(xs, th, strict=True) if h >= k * d]
+        fronts[f"front_{k}d_rel"] = (max(at) + half - l0) / l0 if at else None
+    return {**fronts, "trapped_air_rel": s["trapped_air_rel"]}
+
+
+def richardson(f1: float, f2: float, f4: float) -> tuple[float, float] | None:
+    """(observed order, extrapolated value) from a measure on meshes n, 2n and 4n; None when
+    the differences do not shrink monotonically (no asymptotic convergence to extrapolate)."""
+    d1, d2 = f2 - f1, f4 - f2
+    if d1 == 0 or d2 == 0 or d2 / d1 <= 0 or abs(d2) >= abs(d1):
+        return None
+    p = math.log(d1 / d2) / math.log(2.0)
+    return p, f4 + d2 / (2.0**p - 1.0)
 
 
 def by_hand(case: Path, bashrc: str) -> dict[str, Any]:
@@ -170,6 +199,27 @@ def main() -> int:
             f"{r['final_height_rel']:.3f} | {r['mass_rel_error']:.1e} | "
             f"{r['solver_wall_time_s']:.1f} | {r['wall_s']:.1f} | {r['busy']:.2f} |"
         )
+    print(
+        "\n| cells along L0 | " + " | ".join(f"front at {k} d" for k in GRAINS) + " | trapped air |"
+    )
+    print("|---:|" + "---:|" * (len(GRAINS) + 1))
+    for r in res["mesh"]:
+        fr = " | ".join(
+            "-" if r[f"front_{k}d_rel"] is None else f"{r[f'front_{k}d_rel']:.3f}" for k in GRAINS
+        )
+        print(f"| {r['cells_along_L0']} | {fr} | {r['trapped_air_rel']:.1e} |")
+    by_n = {r["cells_along_L0"]: r for r in res["mesh"]}
+    for n in sorted(by_n):
+        if 2 * n in by_n and 4 * n in by_n:
+            for key in ("runout_rel", "final_height_rel", *(f"front_{k}d_rel" for k in GRAINS)):
+                vals = [by_n[m][key] for m in (n, 2 * n, 4 * n)]
+                est = None if None in vals else richardson(*vals)
+                note = (
+                    "no monotone convergence"
+                    if est is None
+                    else f"order {est[0]:.2f}, extrapolated {est[1]:.3f}"
+                )
+                print(f"Richardson {n}, {2 * n}, {4 * n} cells, {key}: {note}")
     print("\n| repeat | processes | interFoam s | run s | dL/L0 | H_f/L0 | busy |")
     print("|---:|---:|---:|---:|---:|---:|---:|")
     for r in res["parallel"]:

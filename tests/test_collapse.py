@@ -304,7 +304,9 @@ def test_glass_beads_in_their_channel_sit_within_the_laws_of_lajeunesse(
     assert walls["completed"] and walls["channel_width_m"] == 0.045
     assert walls["alpha_min"] > -1e-3 and walls["alpha_max"] < 1 + 1e-3
     assert abs(walls["mass_rel_error"]) < 1e-6 and not walls["reached_domain_end"]
-    assert walls["front_speed_final_m_s"] < 1e-2 * math.sqrt(9.81 * 0.15)
+    # at rest to the mesh's resolution: the front moved at most one cell over the last tenth
+    moved = abs(walls["front_speed_final_m_s"]) * 0.1 * walls["end_time_s"]
+    assert moved < 1.5 * walls["cell_size_m"]
     assert walls["within_law_band"] and walls["trapped_air_rel"] < 1e-3
     for key in ("runout_over_law", "final_height_over_law"):
         assert abs(walls[key] - 1) <= walls["law_band"]

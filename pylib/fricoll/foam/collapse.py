@@ -6,7 +6,8 @@ column ``0 <= x <= L0``, ``0 <= y <= H0`` (``[scenario] column_length``, ``[chan
 is released at t = 0 under air and spreads. The granular stress is the coded source of every
 fricoll case in its pressure mode (docs/model.md section 13): sigma' from the solved pressure,
 bounded by the weight of the grains above (``column_bound``), the air's hydrostatic pressure
-taken off.
+taken off; the air the flow closes over percolates up through the grains at Darcy's flux
+(``[scenario] percolation_velocity``, :mod:`fricoll.core.percolation`).
 
 Scales: the free-fall time ``sqrt(H0/g)`` (the flow stops after about 3 of them, Lajeunesse,
 Monnier & Homsy 2005), the viscosity ``sqrt(g H0^3)`` (the cap is ``[solver] viscosity_cap`` of
@@ -58,13 +59,14 @@ MAX_DELTA_T_TIMES = 0.01
 #: the first time step, x maxDeltaT: a first step of maxDeltaT reached a Courant number of
 #: 1.14 from the column's start-up (interFoam then grows the step by 20 % at most per step)
 FIRST_STEP = 0.01
-#: the air's kinematic viscosity, x the real air's (1.5e-3 m^2/s): it damps interFoam's
-#: spurious air currents at the sloping diffuse interface, which otherwise drag the surface of
-#: the deposit. x 1e4 (before the air's percolation) also slowed the collapse: with the
-#: percolation the glass beads' fronts at a = 0.5, 3, 7 stopped at 0.88, 0.75, 0.84 x the law
-#: against 1.00, 0.83, 0.96 with x 100, which kept the heights within 2 % of the law
-#: (docs/model.md section 13)
-AIR_VISCOSITY_FACTOR = 1.0e2
+#: the air's kinematic viscosity, x the real air's (1.5e-2 m^2/s, as the flume's): it damps
+#: interFoam's spurious air currents at the sloping diffuse interface, which otherwise drag the
+#: surface of the deposit. x 1e4 (before the air's percolation) also slowed the collapse: with
+#: the percolation it held the glass beads' fronts at 0.88, 0.75, 0.84 x the law (a = 0.5, 3, 7)
+#: against 1.00, 0.83, 0.96 with x 100; but x 100 let Lagree's heap (a = 0.5) lose 1.2e-5 of its
+#: grains in a burst of the air currents after it had stopped; x 1000: -3e-10, and the glass
+#: beads' a = 3 at 0.81 (docs/model.md section 13)
+AIR_VISCOSITY_FACTOR = 1.0e3
 #: the face weight min(1, alpha_f/s) of the granular stress: the diffuse surface keeps its
 #: friction from alpha = 0.2 up
 FRACTION_SATURATION = 0.2
@@ -334,7 +336,8 @@ def front_position(alpha: np.ndarray, plan: CollapsePlan) -> float:
 def trapped_air(alpha: np.ndarray, plan: CollapsePlan) -> float:
     """The air under the deposit's surface [m^2 of the 2-D mesh]: in each column of cells,
     the air fraction 1 - alpha summed over the cells below its highest cell with alpha >= 0.5
-    (pockets the flow closed over; VOF keeps them, real dry grains let the air out)."""
+    (pockets the flow closed over: VOF keeps them unless ``[scenario] percolation_velocity``
+    lets the air out through the grains, as real dry grains do)."""
     a = np.clip(alpha, 0.0, 1.0)
     full = a >= 0.5
     rows = np.arange(a.shape[0])[:, None]
