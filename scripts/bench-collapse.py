@@ -42,6 +42,8 @@ REPO = Path(__file__).resolve().parents[1]
 SCENE = REPO / "scenes" / "column-collapse.toml"
 sys.path.insert(0, str(REPO / "pylib"))
 
+from fricoll.base.errors import SolverError  # noqa: E402
+
 
 def busy_cpu() -> tuple[float, float]:
     """(busy jiffies, wall time) now, from /proc/stat."""
@@ -166,9 +168,16 @@ def main() -> int:
     res.update({"mesh": [], "parallel": [], "stock": []})
     meshes = args.cells or ((20, 40) if args.quick else (20, 40, 60, 80))
     for n in meshes if "mesh" in parts else ():
-        row = one_run(base, out / f"mesh-{n}", cell_size=round(l0 / n, 9))
+        try:
+            row = one_run(base, out / f"mesh-{n}", cell_size=round(l0 / n, 9))
+        except SolverError as exc:  # a refused run is a row (its case is kept), not a crash
+            res["mesh"].append({"cells_along_L0": n, "failed": str(exc).split("\n")[0]})
+            print("mesh", n, "failed:", exc, flush=True)
+            continue
         res["mesh"].append({"cells_along_L0": n, **row})
         print("mesh", n, row, flush=True)
+    res["mesh_failed"] = [r for r in res["mesh"] if "failed" in r]
+    res["mesh"] = [r for r in res["mesh"] if "failed" not in r]
     runs = [(rep, par) for rep in range(2) for par in (1, 2)] if "parallel" in parts else []
     if "stock" in parts and not runs:
         runs = [(0, 1)]  # the serial run the stock cases copy

@@ -62,9 +62,10 @@ FRAMES = 60
 MAX_DELTA_T = 0.01
 FIRST_STEP = 1e-4
 #: the air's kinematic viscosity, x the real air's (docs/model.md section 14): x 1e4 (the
-#: collapse's) dragged the air along so strongly that thin sheets of grains rode on it at 18-23
-#: m/s; x 100 and x 1 let interFoam's parasitic air currents reach 50-130 m/s within 5 s and
-#: cut the time step to 1e-4 s; x 1e3 is the compromise measured in the calibration
+#: collapse's until 2026-12-17) dragged the air along so strongly that thin sheets of grains
+#: rode on it at 18-23 m/s; x 100 and x 1 let interFoam's parasitic air currents reach 50-130
+#: m/s within 5 s and cut the time step to 1e-4 s; x 1e3 is the compromise measured in the
+#: calibration
 AIR_VISCOSITY_FACTOR = 1.0e3
 #: the face weight min(1, alpha_f/s) of the granular stress (as the collapse)
 FRACTION_SATURATION = 0.2
