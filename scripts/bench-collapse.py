@@ -165,19 +165,17 @@ def main() -> int:
     out.mkdir(parents=True)
     l0 = base["scenario"]["column_length"]
     res: dict[str, Any] = {"scene": str(args.scene.resolve()), "column_length_m": l0}
-    res.update({"mesh": [], "parallel": [], "stock": []})
+    res.update({"mesh": [], "mesh_failed": [], "parallel": [], "stock": []})
     meshes = args.cells or ((20, 40) if args.quick else (20, 40, 60, 80))
     for n in meshes if "mesh" in parts else ():
         try:
             row = one_run(base, out / f"mesh-{n}", cell_size=round(l0 / n, 9))
         except SolverError as exc:  # a refused run is a row (its case is kept), not a crash
-            res["mesh"].append({"cells_along_L0": n, "failed": str(exc).split("\n")[0]})
+            res["mesh_failed"].append({"cells_along_L0": n, "failed": str(exc).split("\n")[0]})
             print("mesh", n, "failed:", exc, flush=True)
             continue
         res["mesh"].append({"cells_along_L0": n, **row})
         print("mesh", n, row, flush=True)
-    res["mesh_failed"] = [r for r in res["mesh"] if "failed" in r]
-    res["mesh"] = [r for r in res["mesh"] if "failed" not in r]
     runs = [(rep, par) for rep in range(2) for par in (1, 2)] if "parallel" in parts else []
     if "stock" in parts and not runs:
         runs = [(0, 1)]  # the serial run the stock cases copy

@@ -517,6 +517,27 @@ struct GravityColumns
 };
 
 
+//- The mesh's columns along "columnDirection", built on the first call and
+//  shared by the pressure's column bound and the air's percolation (the
+//  mesh does not change during a run)
+inline const GravityColumns& meshColumns
+(
+    const fvMesh& mesh,
+    const dictionary& dict
+)
+{
+    static autoPtr<GravityColumns> columns;
+    if (!columns.valid())
+    {
+        columns.reset
+        (
+            new GravityColumns(mesh, dict.get<vector>("columnDirection"))
+        );
+    }
+    return columns();
+}
+
+
 //- The granular stress of a free-surface scenario ("normalStress pressure"):
 //  on each face sigma' = alpha_f (rho'/rho) max(p_f - pressureSurface,
 //  pressureFloor) from the solved pressure field "pressureField", the secant
@@ -592,19 +613,12 @@ inline void addPressureBasedStress
     }
     if (beta > 0)
     {
-        static autoPtr<GravityColumns> columns;
-        if (!columns.valid())
-        {
-            columns.reset
-            (
-                new GravityColumns(mesh, dict.get<vector>("columnDirection"))
-            );
-        }
+        const GravityColumns& columns = meshColumns(mesh, dict);
         const surfaceScalarField wf
         (
             fvc::interpolate
             (
-                columns->weight
+                columns.weight
                 (
                     alpha, law.rho*dict.get<scalar>("columnGravity"),
                     dimPressure
@@ -823,9 +837,6 @@ inline void addPressureBasedStress
 }
 
 
-//- Once per time step of a free-surface scenario: the discharge per unit
-//  width int(alpha U & e) dV / bedArea [m^2/s] and the suspension volume
-//  int(alpha) dV [m^3], printed as "fricoll: time T discharge q volume V"
 //- Air percolating up through dry grains ("percolationVelocity" w > 0 [m/s],
 //  0 or absent: nothing). VOF keeps any air the flow closes over (at the
 //  foot of a collapsing column, under an overriding front) as a pocket; the
@@ -856,22 +867,15 @@ inline void percolateAir(const dictionary& dict, const fvMesh& mesh)
         return;
     }
     lastIndex = runTime.timeIndex();
-    static autoPtr<GravityColumns> columns;
-    if (!columns.valid())
-    {
-        columns.reset
-        (
-            new GravityColumns(mesh, dict.get<vector>("columnDirection"))
-        );
-    }
+    const GravityColumns& columns = meshColumns(mesh, dict);
     volScalarField& alpha = const_cast<volScalarField&>
     (
         mesh.lookupObject<volScalarField>(dict.get<word>("alphaField"))
     );
     scalarField& a = alpha.primitiveFieldRef();
-    const scalarField& h = columns->height;
-    const labelList& order = columns->order;
-    const labelList& start = columns->start;
+    const scalarField& h = columns.height;
+    const labelList& order = columns.order;
+    const labelList& start = columns.start;
     const scalar dt = runTime.deltaTValue();
     const label nSub =
         max(label(1), label(std::ceil(2*w*dt/max(gMin(h), VSMALL))));
@@ -881,7 +885,8 @@ inline void percolateAir(const dictionary& dict, const fvMesh& mesh)
     {
         for (label s = 0; s < nSub; ++s)
         {
-            // fluxes from the old values of the sub-step, then applied
+            // top to bottom, each face's flux from the values as they stand
+            // (the cell above may have gained from its own upper face)
             for (label i = start[c]; i + 1 < start[c + 1]; ++i)
             {
                 const label up = order[i];
@@ -925,6 +930,9 @@ inline void percolateAir(const dictionary& dict, const fvMesh& mesh)
 }
 
 
+//- Once per time step of a free-surface scenario: the discharge per unit
+//  width int(alpha U & e) dV / bedArea [m^2/s] and the suspension volume
+//  int(alpha) dV [m^3], printed as "fricoll: time T discharge q volume V"
 inline void reportScenario
 (
     const dictionary& dict,

@@ -23,8 +23,8 @@ KOZENY_CARMAN = 180.0
 
 def kozeny_carman_permeability(diameter: float, solid_fraction: float) -> float:
     """k = d^2 (1 - phi)^3 / (180 phi^2) [m^2] for spheres of ``diameter`` d [m]."""
-    phi = solid_fraction
-    return diameter**2 * (1.0 - phi) ** 3 / (KOZENY_CARMAN * phi**2)
+    phi = solid_fraction  # divided by phi twice: phi^2 of a tiny phi would underflow to 0
+    return diameter**2 * (1.0 - phi) ** 3 / (KOZENY_CARMAN * phi) / phi
 
 
 def percolation_velocity(
@@ -37,6 +37,5 @@ def percolation_velocity(
 ) -> float:
     """Darcy's flux w = k phi (rho_p - rho_f) g / mu_f [m/s] of the pore fluid (viscosity mu_f
     [Pa s]) out of a packing whose buoyant weight it carries."""
-    phi = solid_fraction  # k phi with one phi cancelled (no underflow of phi^2)
-    k_phi = diameter**2 * (1.0 - phi) ** 3 / (KOZENY_CARMAN * phi)
-    return k_phi * (particle_density - fluid_density) * gravity / fluid_viscosity
+    k = kozeny_carman_permeability(diameter, solid_fraction)
+    return k * solid_fraction * (particle_density - fluid_density) * gravity / fluid_viscosity

@@ -48,9 +48,10 @@ from fricoll.foam.interfoam import (
 from fricoll.foam.runner import finish_case, run_app
 from fricoll.foam.surge import AIR_DENSITY, AIR_VISCOSITY
 
-#: default end time in free-fall times sqrt(H0/g): the deposits without air pockets came to
-#: rest within 7.3 to 9.3 of them (glass beads, a = 0.5 to 7; at 6 the fronts of a = 0.5 and 3
-#: still moved: docs/model.md section 13)
+#: default end time in free-fall times sqrt(H0/g): without the air pockets the glass beads'
+#: fronts came to rest within 5 to 9.3 of them (mu(I), a = 0.5 to 7; up to 10 with the
+#: frictional-collisional closure; at 6 the fronts of a = 0.5 and 3 still moved:
+#: docs/model.md section 13)
 END_TIMES = 10.0
 #: frames (write times) when [scenario] write_interval is not given
 FRAMES = 60

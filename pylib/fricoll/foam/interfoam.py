@@ -207,7 +207,6 @@ def run_summary(
 COMPILE_SCENE = "glass-beads-water"
 
 
-#: the coded source's word for each [model] closure
 #: the sidewalls' velocity floor uR, x sqrt(g h) for the scenario's height scale h: |u| is
 #: regularised as sqrt(u^2 + uR^2) in their Coulomb stress
 WALL_VELOCITY_FLOOR = 1e-3
@@ -232,6 +231,7 @@ def sidewall_numbers(
     }
 
 
+#: the coded source's word for each [model] closure
 CLOSURE_WORDS = {
     "frictional-collisional": "frictionalCollisional",
     "mu-i": "muI",
