@@ -42,6 +42,8 @@ REPO = Path(__file__).resolve().parents[1]
 SCENE = REPO / "scenes" / "column-collapse.toml"
 sys.path.insert(0, str(REPO / "pylib"))
 
+import numpy as np  # noqa: E402
+
 from fricoll.base.errors import SolverError  # noqa: E402
 
 
@@ -84,19 +86,57 @@ def one_run(base: dict[str, Any], out: Path, parallel: int = 1, **scenario: Any)
 
 #: the deposit's thicknesses, in grain diameters, at which the front is also read
 GRAINS = (1, 2, 5, 10)
+#: the fractions of the deposit's volume behind the front of the same name
+VOLUME_FRACTIONS = (0.99, 0.999)
+
+
+def level_front(x: np.ndarray, th: np.ndarray, level: float) -> float | None:
+    """x [m] where the thickness ``th`` (at column centres ``x``) last falls below ``level``,
+    linear between the two columns that straddle it; None when no column reaches it."""
+    at = np.nonzero(th >= level)[0]
+    if not at.size:
+        return None
+    i = int(at.max())
+    if i + 1 >= len(x):
+        return float(x[i])
+    return float(x[i] + (th[i] - level) / (th[i] - th[i + 1]) * (x[i + 1] - x[i]))
+
+
+def volume_front(x: np.ndarray, th: np.ndarray, fraction: float) -> float:
+    """x [m] behind which ``fraction`` of the deposit's volume lies, each column's volume
+    spread evenly over its width (an integral measure: no thickness threshold)."""
+    dx = x[1] - x[0]
+    edges = np.concatenate(([x[0] - 0.5 * dx], x + 0.5 * dx))
+    cum = np.concatenate(([0.0], np.cumsum(th))) / th.sum()
+    return float(np.interp(fraction, cum, edges))
 
 
 def grain_fronts(out: Path, s: dict[str, Any], d: float) -> dict[str, Any]:
-    """dL/L0 with the front where the final deposit (``deposit.csv``) is k grains thick, for k
-    in GRAINS (``front_<k>d_rel``), and the summary's trapped air."""
-    rows = (out / "deposit.csv").read_text().split("\n")[1:]
-    xs, th = zip(*(map(float, r.split(",")) for r in rows if r.strip()), strict=True)
+    """dL/L0 with the front read off the final deposit (``deposit.csv``): where it is k grains
+    thick for k in GRAINS, at the far edge of the last such column (``front_<k>d_rel``) and
+    interpolated between column centres (``front_<k>d_lin_rel``); behind which a fraction q of
+    its volume lies (``front_vol<q>_rel``); and the summary's trapped air."""
+    data = np.loadtxt(out / "deposit.csv", delimiter=",", skiprows=1)
+    x, th = data[:, 0], data[:, 1]
     l0, half = s["initial_length_m"], 0.5 * s["cell_size_m"]
-    fronts = {}
+    fronts: dict[str, float | None] = {}
     for k in GRAINS:
-        at = [x for x, h in zip(xs, th, strict=True) if h >= k * d]
-        fronts[f"front_{k}d_rel"] = (max(at) + half - l0) / l0 if at else None
+        at = np.nonzero(th >= k * d)[0]
+        fronts[f"front_{k}d_rel"] = float(x[at.max()] + half - l0) / l0 if at.size else None
+        lin = level_front(x, th, k * d)
+        fronts[f"front_{k}d_lin_rel"] = None if lin is None else (lin - l0) / l0
+    for q in VOLUME_FRACTIONS:
+        fronts[f"front_vol{q:g}_rel"] = (volume_front(x, th, q) - l0) / l0
     return {**fronts, "trapped_air_rel": s["trapped_air_rel"]}
+
+
+def front_keys() -> list[str]:
+    """The names of grain_fronts' fronts, in table order."""
+    return [
+        *(f"front_{k}d_rel" for k in GRAINS),
+        *(f"front_{k}d_lin_rel" for k in GRAINS),
+        *(f"front_vol{q:g}_rel" for q in VOLUME_FRACTIONS),
+    ]
 
 
 def richardson(f1: float, f2: float, f4: float) -> tuple[float, float] | None:
@@ -206,19 +246,16 @@ def main() -> int:
             f"{r['final_height_rel']:.3f} | {r['mass_rel_error']:.1e} | "
             f"{r['solver_wall_time_s']:.1f} | {r['wall_s']:.1f} | {r['busy']:.2f} |"
         )
-    print(
-        "\n| cells along L0 | " + " | ".join(f"front at {k} d" for k in GRAINS) + " | trapped air |"
-    )
-    print("|---:|" + "---:|" * (len(GRAINS) + 1))
+    keys = front_keys()
+    print("\n| cells along L0 | " + " | ".join(keys) + " | trapped air |")
+    print("|---:|" + "---:|" * (len(keys) + 1))
     for r in res["mesh"]:
-        fr = " | ".join(
-            "-" if r[f"front_{k}d_rel"] is None else f"{r[f'front_{k}d_rel']:.3f}" for k in GRAINS
-        )
+        fr = " | ".join("-" if r[k] is None else f"{r[k]:.3f}" for k in keys)
         print(f"| {r['cells_along_L0']} | {fr} | {r['trapped_air_rel']:.1e} |")
     by_n = {r["cells_along_L0"]: r for r in res["mesh"]}
     for n in sorted(by_n):
         if 2 * n in by_n and 4 * n in by_n:
-            for key in ("runout_rel", "final_height_rel", *(f"front_{k}d_rel" for k in GRAINS)):
+            for key in ("runout_rel", "final_height_rel", *keys):
                 vals = [by_n[m][key] for m in (n, 2 * n, 4 * n)]
                 est = None if None in vals else richardson(*vals)
                 note = (

@@ -2,6 +2,7 @@
 """Runout and final height of the granular column collapse against the aspect ratio (issue 8).
 
 Usage: .venv/bin/python scripts/collapse-study.py [--out DIR] [--jobs N] [--quick]
+       [--only STUDY,... [--rows-from CSV]] [--replot]
 
 Four sets of runs:
 
@@ -16,8 +17,9 @@ Four sets of runs:
 * ``fc``: the glass-bead experiment with the seed paper's frictional-collisional closure,
   k = tan 22 deg, A = 10, on the same columns.
 
-``--quick``: the first column of each set. Each run is ``fricoll.run(scene, DIR/runs/<id>,
-plot=False)``; a failure is a row, never a crash.
+``--quick``: the first column of each set. ``--only fc --rows-from docs/data/collapse-study.csv``
+runs one set again and writes it into the CSV and the figure with the other sets' old rows.
+Each run is ``fricoll.run(scene, DIR/runs/<id>, plot=False)``; a failure is a row, never a crash.
 
 Writes ``DIR/collapse-study.csv`` (one row per run: the summary's numbers, the laws of
 Lajeunesse et al. and, for ``lagree``, the discrete deposit) and ``DIR/collapse-runout.png``, and
@@ -166,26 +168,40 @@ def figure(rows: list[dict[str, Any]], path: Path) -> None:
     save(fig, path)
 
 
+def read_rows(path: Path) -> list[dict[str, Any]]:
+    """A study CSV's rows, the figure's numbers as floats."""
+    with path.open() as f:
+        return [
+            {k: (float(v) if k in NUMBERS and v else v) for k, v in r.items()}
+            for r in csv.DictReader(f)
+        ]
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="/tmp/fricoll-collapse-study")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--replot", action="store_true", help="the figure from DIR's csv only")
+    ap.add_argument("--only", help="comma-separated studies to run: " + ", ".join(STUDIES))
+    ap.add_argument(
+        "--rows-from",
+        type=Path,
+        help="with --only: a study CSV whose rows of the other studies join the new ones",
+    )
     args = ap.parse_args()
     out = Path(args.out)
     if args.replot:
-        with (out / "collapse-study.csv").open() as f:
-            rows = [
-                {k: (float(v) if k in NUMBERS and v else v) for k, v in r.items()}
-                for r in csv.DictReader(f)
-            ]
-        figure(rows, out / "collapse-runout.png")
+        figure(read_rows(out / "collapse-study.csv"), out / "collapse-runout.png")
         return 0
     out.mkdir(parents=True, exist_ok=True)
+    only = set(args.only.split(",")) if args.only else set(STUDIES)
+    if unknown := only - set(STUDIES):
+        ap.error(f"--only: unknown studies {sorted(unknown)}; known: {list(STUDIES)}")
     todo = [
         (name, a, h0, out)
         for name, (_, _, cols) in STUDIES.items()
+        if name in only
         for a, h0 in (cols[:1] if args.quick else cols)
     ]
     rows = run_rows(
@@ -199,7 +215,16 @@ def main() -> int:
             f"height {row.get('final_height_rel')}"
         ),
     )
-    figure(rows, out / "collapse-runout.png")
+    if args.rows_from:
+        kept = [r for r in read_rows(args.rows_from) if r["study"] not in only]
+        whole = sorted(kept + rows, key=lambda r: list(STUDIES).index(r["study"]))
+        with (out / "collapse-study.csv").open("w", newline="") as f:
+            w = csv.DictWriter(f, FIELDS, extrasaction="ignore")
+            w.writeheader()
+            w.writerows(whole)
+        figure(whole, out / "collapse-runout.png")
+    else:
+        figure(rows, out / "collapse-runout.png")
     print(
         "\n| run | a | H0 m | dL/L0 | law | ratio | discrete | H_f/L0 | law | ratio | discrete "
         "| trapped air | volume | cells | steps | interFoam s |"
