@@ -47,6 +47,7 @@ from fricoll.foam.interfoam import (
     common_summary,
     decompose_dict,
     donor_column,
+    granular_numbers,
     run_interfoam,
     run_summary,
     sidewall_numbers,
@@ -316,28 +317,13 @@ _GROUPS = (
 
 def flume_values(scene: Scene, plan: FlumePlan) -> dict[str, str]:
     """Every entry of the flume's ``system/sceneValues``: OpenFOAM name -> text."""
-    m, ch, mod = scene.material, scene.channel, scene.model
-    viscous = mod.closure in ("newtonian", "bingham")
+    ch, mod = scene.channel, scene.model
     n_rows = len(plan.rows)
     fine = float(plan.rows[: plan.rows_fine].sum())
     g_n = ch.gravity * math.cos(math.radians(plan.slope))
     numbers = {
-        "mixtureDensity": m.mixture_density,
-        "fluidKinematicViscosity": 0.0 if viscous else m.fluid_viscosity / m.mixture_density,
-        "buoyantDensity": m.buoyant_density,
-        "particleDensity": m.particle_density,
-        "particleDiameter": m.particle_diameter,
-        "gravity": ch.gravity,
-        "slope": 0.0,  # gravity is the box's own (constant/g), the slope is in the mesh
-        "frictionCoefficient": scene.friction_coefficient,
-        "collisionalCoefficient": 1.0 / mod.A**2,
-        "muS": mod.mu_s,
-        "mu2": mod.mu_2,
-        "I0": mod.I_0,
-        "closureViscosity": mod.viscosity if viscous and mod.viscosity is not None else 0.0,
-        "yieldStress": mod.yield_stress if mod.yield_stress is not None else 0.0,
-        "shearRateFloor": plan.shear_rate_floor,
-        "viscosityCap": plan.viscosity_cap,
+        # slope 0: gravity is the box's own (constant/g), the slope is in the mesh
+        **granular_numbers(scene, plan.shear_rate_floor, plan.viscosity_cap),
         **sidewall_numbers(plan.width, plan.wall_friction, ch.gravity, plan.release_thickness),
         "flumeSlope": plan.slope,
         "padSlope": plan.pad_slope,
