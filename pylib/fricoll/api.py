@@ -216,42 +216,16 @@ def run(
             return copy
 
         try:
+            job = _Job(
+                sc, case, env, results, out_path, copy, collect, progress, plot, vtk,
+                timeout_s, notify, parallel,
+            )  # fmt: skip
             if sc.scenario.active:
-                summary = _run_scenario(
-                    sc, case, env, results, out_path, copy, collect, progress, plot,
-                    timeout_s, notify, parallel,
-                )  # fmt: skip
+                summary = _run_scenario(job)
             elif sc.channel.is_section:
-                summary = _run_section(
-                    sc,
-                    case,
-                    env,
-                    results,
-                    out_path,
-                    copy,
-                    collect,
-                    progress,
-                    plot,
-                    vtk,
-                    timeout_s,
-                    notify,
-                    parallel,
-                )
+                summary = _run_section(job)
             else:
-                summary = _run_column(
-                    sc,
-                    case,
-                    env,
-                    results,
-                    out_path,
-                    copy,
-                    collect,
-                    progress,
-                    plot,
-                    vtk,
-                    timeout_s,
-                    notify,
-                )
+                summary = _run_column(job)
             t = summary.pop("_outputs_t")
             summary["timings_s"]["outputs_s"] = time.perf_counter() - t
             summary["wall_time_s"] = time.perf_counter() - t_start
@@ -282,233 +256,131 @@ def _summary_in_out(summary: dict[str, Any], out_path: Path, copy: Path) -> dict
     return out
 
 
-def _run_column(
-    sc: Scene,
-    case: Path,
-    env: Any,
-    results: ResultsDir,
-    out_path: Path,
-    copy: Path,
-    collect: Callable[[Path], Path],
-    progress: bool,
-    plot: bool,
-    vtk: bool,
-    timeout_s: float | None,
-    notify: Callable[[str], None] | None,
-) -> dict[str, Any]:
+@dataclass(frozen=True)
+class _Job:
+    """One run's scene, its case and results folders, and the caller's choices."""
+
+    sc: Scene
+    case: Path  #: where the solver runs
+    env: Any  #: the OpenFOAM environment
+    results: ResultsDir
+    out_path: Path
+    copy: Path  #: the case's place in the attempt folder
+    collect: Callable[[Path], Path]  #: copies the solved case there
+    progress: bool
+    plot: bool
+    vtk: bool
+    timeout_s: float | None
+    notify: Callable[[str], None] | None
+    parallel: int
+
+    def solve_options(self, preload: Callable[[], None] | None) -> dict[str, Any]:
+        """The keyword arguments every case kind's ``run_*`` takes."""
+        return {
+            "progress": self.progress,
+            "timeout_s": self.timeout_s,
+            "notify": self.notify,
+            "collect": self.collect,
+            "on_solve": preload,
+        }
+
+    def summary(self, summary: dict[str, Any]) -> dict[str, Any]:
+        return _summary_in_out(summary, self.out_path, self.copy)
+
+
+def _run_column(job: _Job) -> dict[str, Any]:
     """The 1-D column: run, then profile.csv and the pictures into the attempt folder."""
     from fricoll.foam.column import profile_csv, run_column
 
-    column = run_column(
-        sc,
-        case,
-        env,
-        progress=progress,
-        timeout_s=timeout_s,
-        vtk=vtk,
-        notify=notify,
-        collect=collect,
-        on_solve=_start_preload if (plot or vtk) else None,
-    )
-    summary = _summary_in_out(column.summary, out_path, copy)
-    results.write("profile.csv", profile_csv(column.profile))
-    if plot:
+    preload = _start_preload if (job.plot or job.vtk) else None
+    column = run_column(job.sc, job.case, job.env, vtk=job.vtk, **job.solve_options(preload))
+    summary = job.summary(column.summary)
+    job.results.write("profile.csv", profile_csv(column.profile))
+    if job.plot:
         from fricoll.post.plots import plot_profile
 
-        summary["profile_png"] = str(out_path / "profile.png")
-        results.write("profile.png", _png(plot_profile, column.profile, sc))
-    if vtk:
+        summary["profile_png"] = str(job.out_path / "profile.png")
+        job.results.write("profile.png", _png(plot_profile, column.profile, job.sc))
+    if job.vtk:
         from fricoll.post.column_figure import plot_column
 
-        summary["column_png"] = str(out_path / "column.png")
-        results.write("column.png", _png(plot_column, column.profile, sc))
+        summary["column_png"] = str(job.out_path / "column.png")
+        job.results.write("column.png", _png(plot_column, column.profile, job.sc))
     return summary
 
 
-def _run_section(
-    sc: Scene,
-    case: Path,
-    env: Any,
-    results: ResultsDir,
-    out_path: Path,
-    copy: Path,
-    collect: Callable[[Path], Path],
-    progress: bool,
-    plot: bool,
-    vtk: bool,
-    timeout_s: float | None,
-    notify: Callable[[str], None] | None,
-    parallel: int,
-) -> dict[str, Any]:
+def _run_section(job: _Job) -> dict[str, Any]:
     """A cross-section: run, then section.csv and section.png into the attempt folder."""
     from fricoll.foam.section import run_section, section_csv
 
+    preload = _start_section_preload if job.plot else None
     sec = run_section(
-        sc,
-        case,
-        env,
-        progress=progress,
-        timeout_s=timeout_s,
-        vtk=vtk,
-        notify=notify,
-        collect=collect,
-        on_solve=_start_section_preload if plot else None,
-        parallel=parallel,
-    )
-    summary = _summary_in_out(sec.summary, out_path, copy)
-    results.write("section.csv", section_csv(sec.table))
-    if plot:
+        job.sc, job.case, job.env, vtk=job.vtk, parallel=job.parallel,
+        **job.solve_options(preload),
+    )  # fmt: skip
+    summary = job.summary(sec.summary)
+    job.results.write("section.csv", section_csv(sec.table))
+    if job.plot:
         import tempfile
 
         from fricoll.post.section_figure import plot_section
 
         with tempfile.TemporaryDirectory(prefix="fricoll-png-") as tmp:
             png = Path(tmp) / "section.png"
-            plot_section(sec.case, sec.table, summary, sc, png)
-            results.write("section.png", png.read_bytes())
-        summary["section_png"] = str(out_path / "section.png")
+            plot_section(sec.case, sec.table, summary, job.sc, png)
+            job.results.write("section.png", png.read_bytes())
+        summary["section_png"] = str(job.out_path / "section.png")
     return summary
 
 
-def _run_scenario(
-    sc: Scene,
-    case: Path,
-    env: Any,
-    results: ResultsDir,
-    out_path: Path,
-    copy: Path,
-    collect: Callable[[Path], Path],
-    progress: bool,
-    plot: bool,
-    timeout_s: float | None,
-    notify: Callable[[str], None] | None,
-    parallel: int = 1,
-) -> dict[str, Any]:
+def _run_scenario(job: _Job) -> dict[str, Any]:
     """A free-surface scenario (interFoam): run, then profile.csv, history.csv, deposit.csv,
     the final state's picture and the animation into the attempt folder."""
-    if sc.scenario.kind == "flume":
-        return _run_flume(
-            sc, case, env, results, out_path, copy, collect, progress, plot, timeout_s, notify,
-            parallel,
-        )  # fmt: skip
-    if sc.scenario.kind == "collapse":
-        return _run_collapse(
-            sc, case, env, results, out_path, copy, collect, progress, plot, timeout_s, notify,
-            parallel,
-        )  # fmt: skip
+    if job.sc.scenario.kind in ("collapse", "flume"):
+        return _run_transient(job)
     from fricoll.foam.column import profile_csv
     from fricoll.foam.surge import deposit_csv, history_csv, run_uniform
 
-    surge = run_uniform(
-        sc,
-        case,
-        env,
-        progress=progress,
-        timeout_s=timeout_s,
-        notify=notify,
-        collect=collect,
-        on_solve=_start_preload if plot else None,
-    )
-    summary = _summary_in_out(surge.summary, out_path, copy)
-    results.write("profile.csv", profile_csv(surge.profile))
-    results.write("history.csv", history_csv(surge.history))
-    results.write("deposit.csv", deposit_csv(surge))
-    if plot:
+    preload = _start_preload if job.plot else None
+    surge = run_uniform(job.sc, job.case, job.env, **job.solve_options(preload))
+    summary = job.summary(surge.summary)
+    job.results.write("profile.csv", profile_csv(surge.profile))
+    job.results.write("history.csv", history_csv(surge.history))
+    job.results.write("deposit.csv", deposit_csv(surge))
+    if job.plot:
         from fricoll.post.surge_figure import animation_gif, final_state_png
 
-        summary["final_png"] = str(out_path / "final.png")
-        results.write("final.png", final_state_png(surge, sc))
-        summary["animation_gif"] = str(out_path / "animation.gif")
-        results.write("animation.gif", animation_gif(surge, sc))
+        summary["final_png"] = str(job.out_path / "final.png")
+        job.results.write("final.png", final_state_png(surge, job.sc))
+        summary["animation_gif"] = str(job.out_path / "animation.gif")
+        job.results.write("animation.gif", animation_gif(surge, job.sc))
     return summary
 
 
-def _run_collapse(
-    sc: Scene,
-    case: Path,
-    env: Any,
-    results: ResultsDir,
-    out_path: Path,
-    copy: Path,
-    collect: Callable[[Path], Path],
-    progress: bool,
-    plot: bool,
-    timeout_s: float | None,
-    notify: Callable[[str], None] | None,
-    parallel: int = 1,
-) -> dict[str, Any]:
-    """The column collapse: run, then front.csv, deposit.csv, history.csv, the final state
-    and the animation into the attempt folder."""
-    from fricoll.foam.collapse import run_collapse
+def _run_transient(job: _Job) -> dict[str, Any]:
+    """The column collapse or the flume surge: run, then front.csv, deposit.csv, gauges.csv
+    (the flume), history.csv, the final state and the animation into the attempt folder."""
+    from fricoll.foam import collapse, flume
     from fricoll.foam.interfoam import csv_bytes
+    from fricoll.post import collapse_figure, flume_figure
 
-    run = run_collapse(
-        sc,
-        case,
-        env,
-        progress=progress,
-        timeout_s=timeout_s,
-        notify=notify,
-        collect=collect,
-        on_solve=_start_preload if plot else None,
-        parallel=parallel,
-    )
-    summary = _summary_in_out(run.summary, out_path, copy)
-    results.write("front.csv", csv_bytes(run.front))
-    results.write("deposit.csv", csv_bytes(run.deposit))
-    results.write("history.csv", csv_bytes(run.history))
-    if plot:
-        from fricoll.post.collapse_figure import animation_gif, final_state_png
-
-        summary["final_png"] = str(out_path / "final.png")
-        results.write("final.png", final_state_png(run, sc))
-        summary["animation_gif"] = str(out_path / "animation.gif")
-        results.write("animation.gif", animation_gif(run, sc))
-    return summary
-
-
-def _run_flume(
-    sc: Scene,
-    case: Path,
-    env: Any,
-    results: ResultsDir,
-    out_path: Path,
-    copy: Path,
-    collect: Callable[[Path], Path],
-    progress: bool,
-    plot: bool,
-    timeout_s: float | None,
-    notify: Callable[[str], None] | None,
-    parallel: int = 1,
-) -> dict[str, Any]:
-    """The flume surge: run, then front.csv, deposit.csv, gauges.csv, history.csv, the final
-    state and the animation into the attempt folder."""
-    from fricoll.foam.flume import run_flume
-    from fricoll.foam.interfoam import csv_bytes
-
-    run = run_flume(
-        sc,
-        case,
-        env,
-        progress=progress,
-        timeout_s=timeout_s,
-        notify=notify,
-        collect=collect,
-        on_solve=_start_preload if plot else None,
-        parallel=parallel,
-    )
-    summary = _summary_in_out(run.summary, out_path, copy)
-    results.write("front.csv", csv_bytes(run.front))
-    results.write("deposit.csv", csv_bytes(run.deposit))
-    results.write("gauges.csv", csv_bytes(run.gauges))
-    results.write("history.csv", csv_bytes(run.history))
-    if plot:
-        from fricoll.post.flume_figure import animation_gif, final_state_png
-
-        summary["final_png"] = str(out_path / "final.png")
-        results.write("final.png", final_state_png(run, sc))
-        summary["animation_gif"] = str(out_path / "animation.gif")
-        results.write("animation.gif", animation_gif(run, sc))
+    is_collapse = job.sc.scenario.kind == "collapse"
+    run_kind: Callable[..., Any] = collapse.run_collapse if is_collapse else flume.run_flume
+    figure: Any = collapse_figure if is_collapse else flume_figure
+    preload = _start_preload if job.plot else None
+    run = run_kind(job.sc, job.case, job.env, parallel=job.parallel, **job.solve_options(preload))
+    summary = job.summary(run.summary)
+    job.results.write("front.csv", csv_bytes(run.front))
+    job.results.write("deposit.csv", csv_bytes(run.deposit))
+    gauges = getattr(run, "gauges", None)
+    if gauges is not None:
+        job.results.write("gauges.csv", csv_bytes(gauges))
+    job.results.write("history.csv", csv_bytes(run.history))
+    if job.plot:
+        summary["final_png"] = str(job.out_path / "final.png")
+        job.results.write("final.png", figure.final_state_png(run, job.sc))
+        summary["animation_gif"] = str(job.out_path / "animation.gif")
+        job.results.write("animation.gif", figure.animation_gif(run, job.sc))
     return summary
 
 
