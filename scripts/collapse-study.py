@@ -2,7 +2,7 @@
 """Runout and final height of the granular column collapse against the aspect ratio (issue 8).
 
 Usage: .venv/bin/python scripts/collapse-study.py [--out DIR] [--jobs N] [--quick]
-       [--only STUDY,... [--rows-from CSV]] [--replot]
+       [--only STUDY,... [--aspect A,...] [--rows-from CSV]] [--replot]
 
 Four sets of runs:
 
@@ -15,10 +15,11 @@ Four sets of runs:
   45 mm wide (sidewall friction mu_w 0.1), H0 = 0.15 m and a = 0.5 to 7;
 * ``glass-no-walls``: the same beads without the sidewalls (a = 1 and 4.5): what the walls do;
 * ``fc``: the glass-bead experiment with the seed paper's frictional-collisional closure,
-  k = tan 22 deg, A = 10, on the same columns.
+  k = tan 22 deg, A = 25 (docs/model.md section 13), on the same columns.
 
-``--quick``: the first column of each set. ``--only fc --rows-from docs/data/collapse-study.csv``
-runs one set again and writes it into the CSV and the figure with the other sets' old rows.
+``--quick``: the first column of each set. ``--only fc [--aspect 1,3] --rows-from
+docs/data/collapse-study.csv`` runs one set (or some of its columns) again and writes the new
+rows into the CSV and the figure with the old file's other rows.
 Each run is ``fricoll.run(scene, DIR/runs/<id>, plot=False)``; a failure is a row, never a crash.
 
 Writes ``DIR/collapse-study.csv`` (one row per run: the summary's numbers, the laws of
@@ -52,7 +53,7 @@ STUDIES: dict[str, tuple[str, dict[str, dict[str, Any]], list[tuple[float, float
     ),
     "fc": (
         "glass-bead-collapse.toml",
-        {"model": {"closure": "frictional-collisional", "A": 10.0, "C": 0.5}},
+        {"model": {"closure": "frictional-collisional", "A": 25.0, "C": 0.5}},
         GLASS_COLUMNS,
     ),
 }
@@ -60,7 +61,7 @@ LABELS = {
     "lagree": "mu(I) of Lagree et al., wide (mu_s 0.32, d 5 mm)",
     "glass": "glass beads, 45 mm channel (mu_s 0.404, mu_w 0.1)",
     "glass-no-walls": "glass beads, no sidewalls",
-    "fc": "frictional-collisional, 45 mm channel (k 0.404, A 10)",
+    "fc": "frictional-collisional, 45 mm channel (k 0.404, A 25)",
 }
 #: a -> (dL/L0, H_f/L0) of the contact-dynamics deposits of Lagree et al.'s columns (L. Staron's
 #: 2-D discrete simulations, d = 5 mm): read off the final profiles ShapeTime.A-01/-04/-03.dat
@@ -68,7 +69,9 @@ LABELS = {
 #: one grain thick, the two sides averaged
 NUMBERS = {"aspect_ratio", "runout_rel", "final_height_rel"}
 DISCRETE = {0.5: (0.89, 0.49), 1.42: (3.42, 0.75), 6.26: (12.37, 1.26)}
-TIMEOUT_S = 300.0
+#: the solver's wall-clock limit per run [s]: the slowest column took 230 s alone and 300 s
+#: was not enough for the fc a = 1 beside another run
+TIMEOUT_S = 900.0
 FIELDS = (
     "id", "study", "aspect_ratio", "initial_height_m", "initial_length_m", "status",
     "runout_rel", "runout_law_rel", "runout_over_law", "final_height_rel",
@@ -184,10 +187,11 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--replot", action="store_true", help="the figure from DIR's csv only")
     ap.add_argument("--only", help="comma-separated studies to run: " + ", ".join(STUDIES))
+    ap.add_argument("--aspect", help="with --only: comma-separated aspect ratios a to run")
     ap.add_argument(
         "--rows-from",
         type=Path,
-        help="with --only: a study CSV whose rows of the other studies join the new ones",
+        help="a study CSV whose other rows (other ids) join the new ones",
     )
     args = ap.parse_args()
     out = Path(args.out)
@@ -203,6 +207,7 @@ def main() -> int:
         for name, (_, _, cols) in STUDIES.items()
         if name in only
         for a, h0 in (cols[:1] if args.quick else cols)
+        if not args.aspect or a in {float(x) for x in args.aspect.split(",")}
     ]
     rows = run_rows(
         one,
@@ -216,7 +221,8 @@ def main() -> int:
         ),
     )
     if args.rows_from:
-        kept = [r for r in read_rows(args.rows_from) if r["study"] not in only]
+        new = {r["id"] for r in rows}
+        kept = [r for r in read_rows(args.rows_from) if r["id"] not in new]
         whole = sorted(kept + rows, key=lambda r: list(STUDIES).index(r["study"]))
         with (out / "collapse-study.csv").open("w", newline="") as f:
             w = csv.DictWriter(f, FIELDS, extrasaction="ignore")

@@ -6,7 +6,8 @@ Usage: .venv/bin/python scripts/stress-collapse.py [--out DIR] [--jobs N] [--qui
 
 The base: scenes/glass-bead-collapse.toml with L0 = 0.3 m (a = 0.5, H0 = 0.15 m; 40 cells along
 L0, 3 248 cells), with mu(I) (``mui``) and with the seed's frictional-collisional closure
-(``fc``, k = tan 22 deg, A = FC_A, C = 0.5). Axes, one at a time around the defaults:
+(``fc``, k = tan 22 deg, A = FC_A, C = 0.5; only the runs FC_RUNS). Axes, one at a time
+around the defaults:
 
 * mesh: ``[scenario] cell_size`` L0/20 and L0/60;
 * time step: maxDeltaT 0.005, 0.02 and 0.04 sqrt(H0/g) (the module constant
@@ -56,6 +57,12 @@ CELLS = 40  #: along L0, the default mesh
 FC_A = 25.0  #: the collisional coefficient of the fc base (docs/model.md section 13)
 NAN = re.compile(r"\bnan\b", re.IGNORECASE)
 TIMEOUT_S = 1800.0
+#: the fc base runs the corners of each axis only (the machine's time)
+FC_RUNS = {
+    "fc-default-defaults", "fc-cells-20", "fc-max_delta_t-0.04", "fc-max_courant-1.0@dt0.04",
+    "fc-regularization-0.01", "fc-viscosity_cap-10.0", "fc-percolation-0.1xdarcy",
+    "fc-air_viscosity-100",
+}  # fmt: skip
 STOP_TAIL = 0.1  #: fricoll.foam.collapse.STOP_TAIL: the front's speed is over this part
 
 COLUMNS = (
@@ -87,7 +94,9 @@ def specs() -> list[Spec]:
     for b in ("mui", "fc"):
 
         def add(varied: str, value: Any, b: str = b, **kw: Any) -> None:
-            s.append(Spec(f"{b}-{varied}-{value}", b, varied, str(value), **kw))
+            spec = Spec(f"{b}-{varied}-{value}", b, varied, str(value), **kw)
+            if b == "mui" or spec.id in FC_RUNS:
+                s.append(spec)
 
         add("default", "defaults", quick=True)
         for n in (20, 60):

@@ -101,7 +101,29 @@ def test_shipped_scene_defaults_follow_the_column() -> None:
     assert plan.viscosity_cap == pytest.approx(100 * math.sqrt(9.81 * h0**3))
     assert plan.aspect_ratio == pytest.approx(0.5)
     assert plan.length == pytest.approx(plan.cells_x * plan.cell)
-    assert plan.correctors == max(4, math.ceil(h0 / plan.cell / 5 - 1e-9))  # 20 cells: 4
+    # the capped viscosity's diffusion number nu_max maxDeltaT/dx^2 = (H0/dx)^2 at the defaults
+    diffusion = plan.viscosity_cap * plan.max_delta_t / plan.cell**2
+    assert diffusion == pytest.approx((h0 / plan.cell) ** 2, rel=1e-9)
+    assert plan.correctors == 4  # 20 cells across H0: 400, the first four
+
+
+@pytest.mark.parametrize(
+    ("change", "correctors"),
+    [
+        ({}, 16),  # 40 cells across H0: (H0/dx)^2 = 1600
+        ({"scenario.cell_size": 0.0075}, 4),  # 20 cells across
+        ({"scenario.cell_size": 0.005}, 12),  # 30 cells across: 900
+        ({"scenario.cell_size": 0.0075, "solver.viscosity_cap": 250.0}, 12),  # 1000
+    ],
+)
+def test_pressure_correctors_grow_with_the_capped_viscositys_diffusion_number(
+    change: dict, correctors: int
+) -> None:
+    plan = plan_collapse(load_scene(GLASS).with_values(change))
+    diffusion = plan.viscosity_cap * plan.max_delta_t / plan.cell**2
+    assert plan.correctors == correctors
+    assert plan.correctors % 4 == 0 and 400 * (plan.correctors / 4 - 1) < diffusion * (1 + 1e-9)
+    assert diffusion <= 400 * plan.correctors / 4 * (1 + 1e-9)
 
 
 def test_the_airs_percolation_defaults_to_darcy_through_the_grains(tmp_path: Path) -> None:

@@ -72,12 +72,16 @@ AIR_VISCOSITY_FACTOR = 1.0e3
 #: the face weight min(1, alpha_f/s) of the granular stress: the diffuse surface keeps its
 #: friction from alpha = 0.2 up
 FRACTION_SATURATION = 0.2
-#: interFoam's pressure correctors: at least MIN_CORRECTORS, and one per CELLS_PER_CORRECTOR
-#: cells across the column's height (2 let the pressure in the near-rigid heap burst every
-#: ~0.07 s; with 40 cells across H0, 4 correctors let the deposit sink to H_f/L0 = 0.39 and 8
-#: gave 0.46, where 20 cells and 4 correctors gave 0.49: docs/benchmarks.md)
+#: interFoam's pressure correctors: MIN_CORRECTORS per DIFFUSION_PER_CORRECTORS of the capped
+#: viscosity's diffusion number nu_max maxDeltaT/dx^2 (rounded up). The heap at rest carries
+#: the cap, and the correctors must carry its stress to the pressure within each step: 2 let
+#: the pressure in the near-rigid heap burst every ~0.07 s; at the defaults (nu_max 100
+#: sqrt(g H0^3), maxDeltaT 0.01 sqrt(H0/g)) the number is (H0/dx)^2, and the glass beads'
+#: a = 0.5 on 20 cells across H0 gave the same fronts to 0.4 % with 4, 8, 16 and 32
+#: correctors, but on 40 cells across their fronts at one grain came 0.67 L0 out with 8 and
+#: 0.56 with 16 (on 30 cells across: 0.60 with 6, 0.58 with 12; docs/benchmarks.md)
 MIN_CORRECTORS = 4
-CELLS_PER_CORRECTOR = 5.0
+DIFFUSION_PER_CORRECTORS = 400.0
 #: the shear rate of the viscosity from the cell gradient (two cells wide)
 SHEAR_RATE_STENCIL = "cell"
 #: the explicit transpose part of the stress, div(rho nu (grad U)^T) (the full 2 rho nu D; it
@@ -134,9 +138,9 @@ class CollapsePlan:
     gravity: float = 9.81  #: [m/s^2]
 
 
-def pressure_correctors(cells_across: float) -> int:
-    """interFoam's nCorrectors for a column ``cells_across`` cells high (H0/dx)."""
-    return max(MIN_CORRECTORS, math.ceil(cells_across / CELLS_PER_CORRECTOR - 1e-9))
+def pressure_correctors(diffusion_number: float) -> int:
+    """interFoam's nCorrectors for the capped viscosity's diffusion number nu_max dt/dx^2."""
+    return MIN_CORRECTORS * max(1, math.ceil(diffusion_number / DIFFUSION_PER_CORRECTORS - 1e-9))
 
 
 def plan_collapse(scene: Scene) -> CollapsePlan:
@@ -168,7 +172,7 @@ def plan_collapse(scene: Scene) -> CollapsePlan:
         shear_rate_floor=scene.solver.regularization * math.sqrt(g / h0),
         column_bound=sc.column_bound,
         pressure_floor=sc.pressure_floor if sc.pressure_floor is not None else 0.0,
-        correctors=pressure_correctors(h0 / cell),
+        correctors=pressure_correctors(cap * dt_max / cell**2),
         gravity=g,
         width=ch.width,
         wall_friction=ch.wall_friction or 0.0,
