@@ -2,7 +2,8 @@
 """Cost and mesh convergence of the granular column collapse (issue 8, scenes/column-collapse.toml).
 
 Usage: .venv/bin/python scripts/bench-collapse.py [--out DIR] [--quick]
-       [--parts mesh,parallel,stock] [--scene TOML] [--column-length L0] [--cells N ...]
+       [--parts mesh,correctors,parallel,stock] [--scene TOML] [--column-length L0]
+       [--cells N ...] [--corrector-factors F ...]
        (as root, with the solver account)
 
 ``--scene`` (default scenes/column-collapse.toml) and ``--column-length`` (default the scene's)
@@ -12,9 +13,12 @@ is the glass beads' a = 0.5 in their channel.
 1. **Mesh:** the shipped column (Lagree et al.'s a = 0.5) with ``[scenario] cell_size`` = L0/N
    for N = 20, 40 (the default), 60, 80 (``--quick``: 20, 40): runout and final height against
    the wall time, cells, time steps and pressure correctors.
-2. **--parallel:** the default mesh serial and with ``--parallel 2``, interleaved twice: the
+2. **Correctors** (``--parts correctors``, not in the default parts): each mesh of ``--cells``
+   again with the pressure correctors' rule (docs/model.md section 13) times each of
+   ``--corrector-factors`` (default 2 and 4): whether the fronts converged in the correctors.
+3. **--parallel:** the default mesh serial and with ``--parallel 2``, interleaved twice: the
    wall time of interFoam (``solver_wall_time_s``) and of the whole run.
-3. **The coded stress against stock interFoam:** copies of the default run's ``case/`` re-run
+4. **The coded stress against stock interFoam:** copies of the default run's ``case/`` re-run
    by hand as the solver account for a fixed 100 steps of maxDeltaT (adjustTimeStep off):
    ``coded`` as fricoll wrote it; ``stock`` with an empty system/fvOptions and the suspension's
    nu set to 1 m^2/s (a viscous dam break), the same mesh, correctors and solvers. Wall time
@@ -195,6 +199,13 @@ def main() -> int:
     ap.add_argument("--scene", type=Path, default=SCENE, help="a collapse scene")
     ap.add_argument("--column-length", type=float, default=None, help="L0 [m]")
     ap.add_argument("--cells", type=int, nargs="+", default=None, help="cells along L0")
+    ap.add_argument(
+        "--corrector-factors",
+        type=float,
+        nargs="+",
+        default=(2.0, 4.0),
+        help="--parts correctors: the pressure correctors' rule x these factors",
+    )
     args = ap.parse_args()
     base = tomllib.loads(args.scene.read_text())
     if args.column_length is not None:
@@ -205,7 +216,7 @@ def main() -> int:
     out.mkdir(parents=True)
     l0 = base["scenario"]["column_length"]
     res: dict[str, Any] = {"scene": str(args.scene.resolve()), "column_length_m": l0}
-    res.update({"mesh": [], "mesh_failed": [], "parallel": [], "stock": []})
+    res.update({"mesh": [], "mesh_failed": [], "correctors": [], "parallel": [], "stock": []})
     meshes = args.cells or ((20, 40) if args.quick else (20, 40, 60, 80))
     for n in meshes if "mesh" in parts else ():
         try:
@@ -216,6 +227,18 @@ def main() -> int:
             continue
         res["mesh"].append({"cells_along_L0": n, **row})
         print("mesh", n, row, flush=True)
+    for n in meshes if "correctors" in parts else ():
+        import fricoll.foam.collapse as collapse
+
+        rule = collapse.DIFFUSION_PER_CORRECTORS
+        for f in args.corrector_factors:
+            collapse.DIFFUSION_PER_CORRECTORS = rule / f
+            try:
+                row = one_run(base, out / f"corr-{n}-x{f:g}", cell_size=round(l0 / n, 9))
+            finally:
+                collapse.DIFFUSION_PER_CORRECTORS = rule
+            res["correctors"].append({"cells_along_L0": n, "factor": f, **row})
+            print("correctors", n, f, row, flush=True)
     runs = [(rep, par) for rep in range(2) for par in (1, 2)] if "parallel" in parts else []
     if "stock" in parts and not runs:
         runs = [(0, 1)]  # the serial run the stock cases copy
@@ -264,6 +287,15 @@ def main() -> int:
                     else f"order {est[0]:.2f}, extrapolated {est[1]:.3f}"
                 )
                 print(f"Richardson {n}, {2 * n}, {4 * n} cells, {key}: {note}")
+    if res["correctors"]:
+        print("\n| cells along L0 | correctors | " + " | ".join(keys) + " | H_f/L0 |")
+        print("|---:|---:|" + "---:|" * (len(keys) + 1))
+        for r in sorted(res["mesh"] + res["correctors"], key=lambda r: r["cells_along_L0"]):
+            fr = " | ".join("-" if r[k] is None else f"{r[k]:.3f}" for k in keys)
+            print(
+                f"| {r['cells_along_L0']} | {r['pressure_correctors']} | {fr} | "
+                f"{r['final_height_rel']:.4f} |"
+            )
     print("\n| repeat | processes | interFoam s | run s | dL/L0 | H_f/L0 | busy |")
     print("|---:|---:|---:|---:|---:|---:|---:|")
     for r in res["parallel"]:
