@@ -141,12 +141,40 @@ def initial_field(scene: Scene, ref: Reference) -> str:
     return f"nonuniform List<vector>\n{len(u)}\n(\n{body}\n)"
 
 
+def granular_numbers(
+    scene: Scene, slope: float, shear_rate_floor: float, viscosity_cap: float
+) -> dict[str, float]:
+    """The sceneValues entries the coded granular stress reads in every case kind: the
+    mixture, the closures' constants, the slope [deg] and the regularisation [SI]."""
+    m, mod = scene.material, scene.model
+    viscous = mod.closure in VISCOUS_CLOSURES
+    return {
+        "mixtureDensity": m.mixture_density,
+        # the verification closures' viscosity is the whole stress: no fluid viscosity
+        "fluidKinematicViscosity": 0.0 if viscous else m.fluid_viscosity / m.mixture_density,
+        "buoyantDensity": m.buoyant_density,
+        "particleDensity": m.particle_density,
+        "particleDiameter": m.particle_diameter,
+        "gravity": scene.channel.gravity,
+        "slope": slope,
+        "frictionCoefficient": scene.friction_coefficient,
+        "collisionalCoefficient": 1.0 / mod.A**2,
+        "muS": mod.mu_s,
+        "mu2": mod.mu_2,
+        "I0": mod.I_0,
+        "closureViscosity": mod.viscosity if viscous and mod.viscosity is not None else 0.0,
+        # set only for bingham (the scene refuses it for any other closure)
+        "yieldStress": mod.yield_stress if mod.yield_stress is not None else 0.0,
+        "shearRateFloor": shear_rate_floor,
+        "viscosityCap": viscosity_cap,
+    }
+
+
 def case_values(scene: Scene, ref: Reference | None = None) -> dict[str, str]:
     """Every entry of ``system/sceneValues`` for ``scene``: OpenFOAM name -> text
     (``ref``: the scene's analytic reference, if the caller has it already)."""
     m, c, mod, s = scene.material, scene.channel, scene.model, scene.solver
     ref = ref or reference(scene)
-    viscous = mod.closure in VISCOUS_CLOSURES
     numbers = {
         "depth": c.depth,
         "columnWidth": COLUMN_WIDTH,
@@ -156,25 +184,7 @@ def case_values(scene: Scene, ref: Reference | None = None) -> dict[str, str]:
         "dischargeTolerance": discharge_tolerance(scene),
         "bedArea": COLUMN_WIDTH**2,
         "fluidViscosity": m.fluid_viscosity,
-        "mixtureDensity": m.mixture_density,
-        # the verification closures' viscosity is the whole stress: no fluid viscosity
-        "fluidKinematicViscosity": 0.0 if viscous else m.fluid_viscosity / m.mixture_density,
-        "buoyantDensity": m.buoyant_density,
-        "particleDensity": m.particle_density,
-        "particleDiameter": m.particle_diameter,
-        "gravity": c.gravity,
-        "slope": c.slope,
-        "frictionCoefficient": scene.friction_coefficient,
-        "collisionalCoefficient": 1.0 / mod.A**2,
-        "muS": mod.mu_s,
-        "mu2": mod.mu_2,
-        "I0": mod.I_0,
-        "closureViscosity": mod.viscosity if viscous and mod.viscosity is not None else 0.0,
-        "yieldStress": mod.yield_stress
-        if mod.closure == "bingham" and mod.yield_stress is not None
-        else 0.0,
-        "shearRateFloor": shear_rate_floor(scene, ref),
-        "viscosityCap": viscosity_cap(scene, ref),
+        **granular_numbers(scene, c.slope, shear_rate_floor(scene, ref), viscosity_cap(scene, ref)),
         "secantBlend": s.secant_blend or 0.0,
         "wallFriction": 0.0,
         "slipVelocityFloor": 0.0,

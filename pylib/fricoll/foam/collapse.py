@@ -30,7 +30,7 @@ import numpy as np
 from fricoll.base.errors import FricollError, SolverError
 from fricoll.base.resources import foamcase_dir
 from fricoll.core.scene import Scene
-from fricoll.foam.case import CodedSource, _num, coded_source, write_case
+from fricoll.foam.case import CodedSource, _num, coded_source, granular_numbers, write_case
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.fields import read_field, time_dirs
 from fricoll.foam.interfoam import (
@@ -41,7 +41,6 @@ from fricoll.foam.interfoam import (
     common_summary,
     decompose_dict,
     donor_column,
-    granular_numbers,
     run_interfoam,
     run_summary,
     sidewall_numbers,
@@ -225,7 +224,7 @@ def collapse_values(scene: Scene, plan: CollapsePlan) -> dict[str, str]:
     ch, mod = scene.channel, scene.model
     air_nu = AIR_VISCOSITY_FACTOR * AIR_VISCOSITY / AIR_DENSITY
     numbers = {
-        **granular_numbers(scene, plan.shear_rate_floor, plan.viscosity_cap),
+        **granular_numbers(scene, 0.0, plan.shear_rate_floor, plan.viscosity_cap),
         "domainLength": plan.length,
         "domainHeight": plan.height,
         "cellSize": plan.cell,

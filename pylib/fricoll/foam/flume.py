@@ -36,7 +36,14 @@ from fricoll.base.errors import FricollError, SolverError
 from fricoll.base.resources import foamcase_dir
 from fricoll.core import theory as th
 from fricoll.core.scene import Scene
-from fricoll.foam.case import CodedSource, _num, coded_source, foam_header, write_case
+from fricoll.foam.case import (
+    CodedSource,
+    _num,
+    coded_source,
+    foam_header,
+    granular_numbers,
+    write_case,
+)
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.fields import read_field, time_dirs
 from fricoll.foam.interfoam import (
@@ -47,7 +54,6 @@ from fricoll.foam.interfoam import (
     common_summary,
     decompose_dict,
     donor_column,
-    granular_numbers,
     run_interfoam,
     run_summary,
     sidewall_numbers,
@@ -323,7 +329,7 @@ def flume_values(scene: Scene, plan: FlumePlan) -> dict[str, str]:
     g_n = ch.gravity * math.cos(math.radians(plan.slope))
     numbers = {
         # slope 0: gravity is the box's own (constant/g), the slope is in the mesh
-        **granular_numbers(scene, plan.shear_rate_floor, plan.viscosity_cap),
+        **granular_numbers(scene, 0.0, plan.shear_rate_floor, plan.viscosity_cap),
         **sidewall_numbers(plan.width, plan.wall_friction, ch.gravity, plan.release_thickness),
         "flumeSlope": plan.slope,
         "padSlope": plan.pad_slope,

@@ -231,34 +231,6 @@ def sidewall_numbers(
     }
 
 
-def granular_numbers(
-    scene: Scene, shear_rate_floor: float, viscosity_cap: float
-) -> dict[str, float]:
-    """The sceneValues entries of the granular stress a free-surface scenario shares (its
-    mixture, the closures' constants and the regularisation [SI]); the slope is 0, as each
-    scenario's gravity or mesh carries its own."""
-    m, ch, mod = scene.material, scene.channel, scene.model
-    viscous = mod.closure in ("newtonian", "bingham")
-    return {
-        "mixtureDensity": m.mixture_density,
-        "fluidKinematicViscosity": 0.0 if viscous else m.fluid_viscosity / m.mixture_density,
-        "buoyantDensity": m.buoyant_density,
-        "particleDensity": m.particle_density,
-        "particleDiameter": m.particle_diameter,
-        "gravity": ch.gravity,
-        "slope": 0.0,
-        "frictionCoefficient": scene.friction_coefficient,
-        "collisionalCoefficient": 1.0 / mod.A**2,
-        "muS": mod.mu_s,
-        "mu2": mod.mu_2,
-        "I0": mod.I_0,
-        "closureViscosity": mod.viscosity if viscous and mod.viscosity is not None else 0.0,
-        "yieldStress": mod.yield_stress if mod.yield_stress is not None else 0.0,
-        "shearRateFloor": shear_rate_floor,
-        "viscosityCap": viscosity_cap,
-    }
-
-
 #: the coded source's word for each [model] closure
 CLOSURE_WORDS = {
     "frictional-collisional": "frictionalCollisional",
