@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from study_rows import run_rows  # scripts/study_rows.py, beside this file
+from study_rows import markdown_table, run_rows  # scripts/study_rows.py, beside this file
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "pylib"))
@@ -274,16 +274,7 @@ TEXT = ("closure", "varied", "value", "nan", "outcome", "checks")
 
 
 def table(rows: list[dict[str, Any]]) -> str:
-    lines = [
-        "| " + " | ".join(h for _, h in TABLE) + " |",
-        "|" + "|".join("---" if k in TEXT else "---:" for k, _ in TABLE) + "|",
-    ]
-    for r in rows:
-        cells = [fmt(r.get(k), k) for k, _ in TABLE]
-        if r.get("outcome") == "failed":
-            cells[-2] = f"failed: {r.get('cause', '')}"
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    return markdown_table(rows, TABLE, TEXT, fmt)
 
 
 def main() -> int:

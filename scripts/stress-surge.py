@@ -54,6 +54,7 @@ from fricoll.base.errors import FricollError, SolverError
 from fricoll.base.jsonout import machine_info
 from fricoll.core.reference import reference
 from fricoll.core.scene import Scene, parse_scene
+from study_rows import markdown_table  # scripts/study_rows.py, beside this file
 
 ROOT = Path(__file__).resolve().parent.parent
 CPU_TICK = os.sysconf("SC_CLK_TCK")
@@ -320,16 +321,7 @@ TEXT = ("closure", "varied", "value", "nan", "outcome", "checks")
 
 
 def table(rows: list[dict[str, Any]]) -> str:
-    lines = [
-        "| " + " | ".join(h for _, h in TABLE) + " |",
-        "|" + "|".join("---" if k in TEXT else "---:" for k, _ in TABLE) + "|",
-    ]
-    for r in rows:
-        cells = [fmt(r.get(k), k) for k, _ in TABLE]
-        if r.get("outcome") == "failed":
-            cells[TABLE.index(("outcome", "outcome"))] = f"failed: {r.get('cause', '')}"
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    return markdown_table(rows, TABLE, TEXT, fmt)
 
 
 def main() -> None:

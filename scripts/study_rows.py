@@ -3,6 +3,7 @@
 ``run_rows(one, todo, path, fields, jobs, describe)`` maps ``one`` over ``todo`` on ``jobs``
 processes and writes each returned row to ``path`` as it arrives (flushed, so a stopped study
 keeps its finished rows), printing ``describe(row)``; returns the rows in ``todo``'s order.
+``markdown_table(rows, columns, text, fmt)``: the rows as a markdown table.
 """
 
 from __future__ import annotations
@@ -35,3 +36,25 @@ def run_rows(
                 f.flush()
                 print(describe(row), flush=True)
     return rows
+
+
+def markdown_table(
+    rows: Sequence[Row],
+    columns: Sequence[tuple[str, str]],
+    text: Sequence[str],
+    fmt: Callable[[Any, str], str],
+) -> str:
+    """``rows`` as a markdown table: ``columns`` are (key, heading) pairs, the keys in ``text``
+    left-aligned, every cell ``fmt(value, key)``; a row whose ``outcome`` is ``failed`` shows
+    its ``cause`` in the outcome column."""
+    keys = [k for k, _ in columns]
+    lines = [
+        "| " + " | ".join(h for _, h in columns) + " |",
+        "|" + "|".join("---" if k in text else "---:" for k in keys) + "|",
+    ]
+    for r in rows:
+        cells = [fmt(r.get(k), k) for k in keys]
+        if r.get("outcome") == "failed" and "outcome" in keys:
+            cells[keys.index("outcome")] = f"failed: {r.get('cause', '')}"
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
