@@ -9,7 +9,7 @@ L0, 3 248 cells), with mu(I) (``mui``) and with the seed's frictional-collisiona
 (``fc``, k = tan 22 deg, A = FC_A, C = 0.5; only the runs FC_RUNS). Axes, one at a time
 around the defaults:
 
-* mesh: ``[scenario] cell_size`` L0/20 and L0/60;
+* mesh: ``[scenario] cell_size`` L0/20 (the finer meshes: scripts/bench-collapse.py);
 * time step: maxDeltaT 0.005, 0.02 and 0.04 sqrt(H0/g) (the module constant
   fricoll.foam.collapse.MAX_DELTA_T_TIMES, monkeypatched; the default 0.01), and
   ``[scenario] max_courant`` 0.25 and 1.0 at 0.04 sqrt(H0/g) (where the Courant number,
@@ -59,9 +59,8 @@ NAN = re.compile(r"\bnan\b", re.IGNORECASE)
 TIMEOUT_S = 1800.0
 #: the fc base runs the corners of each axis only (the machine's time)
 FC_RUNS = {
-    "fc-default-defaults", "fc-cells-20", "fc-max_delta_t-0.04", "fc-max_courant-1.0@dt0.04",
-    "fc-regularization-0.01", "fc-viscosity_cap-10.0", "fc-percolation-0.1xdarcy",
-    "fc-air_viscosity-100",
+    "fc-default-defaults", "fc-max_delta_t-0.04", "fc-max_courant-1.0@dt0.04",
+    "fc-regularization-0.01", "fc-viscosity_cap-10.0",
 }  # fmt: skip
 STOP_TAIL = 0.1  #: fricoll.foam.collapse.STOP_TAIL: the front's speed is over this part
 
@@ -99,8 +98,8 @@ def specs() -> list[Spec]:
                 s.append(spec)
 
         add("default", "defaults", quick=True)
-        for n in (20, 60):
-            add("cells", n, tables={"scenario": {"cell_size": round(L0 / n, 9)}}, quick=n == 20)
+        for n in (20,):  # finer meshes: scripts/bench-collapse.py
+            add("cells", n, tables={"scenario": {"cell_size": round(L0 / n, 9)}}, quick=True)
         for dt in (0.005, 0.02, 0.04):
             add("max_delta_t", dt, dt_times=dt)
         for co in (0.25, 1.0):
