@@ -59,7 +59,7 @@ NAN = re.compile(r"\bnan\b", re.IGNORECASE)
 TIMEOUT_S = 1800.0
 #: the fc base runs the corners of each axis only (the machine's time)
 FC_RUNS = {
-    "fc-default-defaults", "fc-max_delta_t-0.04", "fc-max_courant-1.0@dt0.04",
+    "fc-default-defaults", "fc-max_delta_t-0.04", "fc-max_courant-1.0-dt0.04",
     "fc-regularization-0.01", "fc-viscosity_cap-10.0",
 }  # fmt: skip
 STOP_TAIL = 0.1  #: fricoll.foam.collapse.STOP_TAIL: the front's speed is over this part
@@ -103,7 +103,7 @@ def specs() -> list[Spec]:
         for dt in (0.005, 0.02, 0.04):
             add("max_delta_t", dt, dt_times=dt)
         for co in (0.25, 1.0):
-            add("max_courant", f"{co}@dt0.04", dt_times=0.04,
+            add("max_courant", f"{co}-dt0.04", dt_times=0.04,
                 tables={"scenario": {"max_courant": co}})  # fmt: skip
         for reg in (1e-5, 1e-3, 1e-2):
             add("regularization", reg, tables={"solver": {"regularization": reg}})
