@@ -2,7 +2,7 @@
 """Stress sweep of the granular column collapse (interFoam, issue 8): try to break it.
 
 Usage: .venv/bin/python scripts/stress-collapse.py [--out DIR] [--jobs N] [--quick]
-       [--only ID,...] [--keep]
+       [--only ID,...] [--keep] [--retable RAW.csv ...]
 
 The base: scenes/glass-bead-collapse.toml with L0 = 0.3 m (a = 0.5, H0 = 0.15 m; 40 cells along
 L0, 3 248 cells), with mu(I) (``mui``) and with the seed's frictional-collisional closure
@@ -62,7 +62,10 @@ FC_RUNS = {
     "fc-default-defaults", "fc-max_delta_t-0.04", "fc-max_courant-1.0-dt0.04",
     "fc-regularization-0.01", "fc-viscosity_cap-10.0",
 }  # fmt: skip
-STOP_TAIL = 0.1  #: fricoll.foam.collapse.STOP_TAIL: the front's speed is over this part
+#: the shortest span the summary's final front speed is taken over, x the run's time: the
+#: write times from 0.9 of it to its end, 60 frames (fricoll.foam.collapse's STOP_TAIL, FRAMES)
+TAIL = 5.0 / 60.0
+H0 = 0.15  #: [m], the scene's column height: the run's time when a row does not have it
 
 COLUMNS = (
     "id", "closure", "varied", "value", "cells", "max_delta_t_times", "max_courant_set",
@@ -70,7 +73,8 @@ COLUMNS = (
     "air_viscosity_factor", "outcome", "cause", "checks", "nan", "time_steps", "max_courant",
     "runout_rel", "d_runout", "runout_over_law", "final_height_rel", "final_height_over_law",
     "mass_rel_error", "alpha_min", "alpha_max", "trapped_air_rel", "front_speed_final_m_s",
-    "front_settled_time_s", "solver_wall_time_s", "wall_s", "busy",
+    "front_settled_time_s", "simulated_time_s", "cell_size_m", "solver_wall_time_s", "wall_s",
+    "busy",
 )  # fmt: skip
 
 
@@ -178,8 +182,14 @@ def checks(row: dict[str, Any]) -> str:
         broke.append("alpha out of [0,1]+-1e-3")
     if row.get("nan"):
         broke.append("NaN")
-    moved = val("front_speed_final_m_s") * STOP_TAIL * val("simulated_time_s")
-    if not moved <= 1.01 * val("cell_size_m"):  # one cell: the tail's creep (tests/test_collapse)
+    t_end = val("simulated_time_s")
+    if math.isnan(t_end):  # a row of the first sweep: 10 free-fall times
+        t_end = 10.0 * math.sqrt(H0 / 9.81)
+    cell = val("cell_size_m")
+    if math.isnan(cell):
+        cell = L0 / (float(row["value"]) if row.get("varied") == "cells" else CELLS)
+    moved = val("front_speed_final_m_s") * TAIL * t_end
+    if not moved <= 1.01 * cell:  # one cell: the tail's creep (as tests/test_collapse)
         broke.append("front moving")
     if not abs(val("runout_over_law") - 1.0) <= 0.25:
         broke.append("runout outside the band")
@@ -220,7 +230,8 @@ def one(args: tuple[Spec, Path, bool]) -> dict[str, Any]:
         row.update(outcome="failed", cause=exc.cause.splitlines()[0][:200], checks="-")
         row.update(log_facts(exc.log) if exc.log else {})
     except FricollError as exc:
-        row.update(outcome="failed", cause=f"{type(exc).__name__}: {exc}"[:200], checks="-")
+        cause = f"{type(exc).__name__}: {exc}".replace("\n", " ")[:200]
+        row.update(outcome="failed", cause=cause, checks="-")
         row.update(log_facts(run_dir / "case" / "log.interFoam"))
     else:
         s = res.summary
@@ -247,7 +258,7 @@ def fmt(v: Any, key: str) -> str:
     if isinstance(v, bool):
         return "yes" if v else "no"
     if isinstance(v, float):
-        if key in ("wall_s", "solver_wall_time_s"):
+        if key in ("wall_s", "solver_wall_time_s", "time_steps"):
             return f"{v:.0f}"
         if key in ("busy", "runout_rel", "final_height_rel", "runout_over_law"):
             return f"{v:.2f}"
@@ -276,6 +287,42 @@ def table(rows: list[dict[str, Any]]) -> str:
     return markdown_table(rows, TABLE, TEXT, fmt)
 
 
+def finish(rows: list[dict[str, Any]]) -> None:
+    """Each row's change of runout against its base's default run."""
+    base = {r["closure"]: r.get("runout_rel") for r in rows if r["varied"] == "default"}
+    for r in rows:
+        ref, v = base.get(r["closure"]), r.get("runout_rel")
+        r["d_runout"] = v - ref if isinstance(v, float) and isinstance(ref, float) else None
+
+
+def retable(paths: list[Path], out: Path) -> int:
+    """The table of earlier sweeps' raw CSVs, their checks made again, into ``out``."""
+    import csv
+
+    by_id: dict[str, dict[str, Any]] = {}
+    for path in paths:
+        with path.open() as f:
+            for r in csv.DictReader(f):
+                row: dict[str, Any] = {}
+                for k, v in r.items():
+                    try:
+                        row[k] = float(v) if k not in TEXT and k != "cause" and v else v
+                    except ValueError:
+                        row[k] = v
+                row["nan"] = r.get("nan") == "True"
+                if row.get("outcome") == "ok":
+                    row["checks"] = checks(row)
+                by_id[r["id"]] = row
+    order = {s.id: i for i, s in enumerate(specs())}  # ids no longer swept are left out
+    rows = sorted((r for r in by_id.values() if r["id"] in order), key=lambda r: order[r["id"]])
+    finish(rows)
+    md = table(rows)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "stress-collapse.md").write_text(md + "\n")
+    print(md)
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="/tmp/fricoll-stress-collapse", type=Path)
@@ -283,7 +330,15 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="a few runs only (a smoke test)")
     ap.add_argument("--only", help="comma-separated run ids")
     ap.add_argument("--keep", action="store_true", help="keep the cases of finished runs")
+    ap.add_argument(
+        "--retable",
+        type=Path,
+        nargs="+",
+        help="no runs: the table again from these raw CSVs (later rows replace earlier ids)",
+    )
     a = ap.parse_args()
+    if a.retable:
+        return retable(a.retable, a.out)
     todo = specs()
     if a.only:
         ids = set(a.only.split(","))
@@ -306,10 +361,7 @@ def main() -> int:
             f"{r.get('cause', '')}"
         ),
     )
-    base = {r["closure"]: r.get("runout_rel") for r in rows if r["varied"] == "default"}
-    for r in rows:
-        ref, v = base.get(r["closure"]), r.get("runout_rel")
-        r["d_runout"] = v - ref if isinstance(v, float) and isinstance(ref, float) else None
+    finish(rows)
     import csv
 
     with (a.out / "stress-collapse.csv").open("w", newline="") as f:
