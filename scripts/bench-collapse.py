@@ -49,6 +49,7 @@ sys.path.insert(0, str(REPO / "pylib"))
 import numpy as np  # noqa: E402
 
 from fricoll.base.errors import SolverError  # noqa: E402
+from fricoll.foam.collapse import level_front, volume_front  # noqa: E402
 
 
 def busy_cpu() -> tuple[float, float]:
@@ -92,27 +93,6 @@ def one_run(base: dict[str, Any], out: Path, parallel: int = 1, **scenario: Any)
 GRAINS = (1, 2, 5, 10)
 #: the fractions of the deposit's volume behind the front of the same name
 VOLUME_FRACTIONS = (0.99, 0.999)
-
-
-def level_front(x: np.ndarray, th: np.ndarray, level: float) -> float | None:
-    """x [m] where the thickness ``th`` (at column centres ``x``) last falls below ``level``,
-    linear between the two columns that straddle it; None when no column reaches it."""
-    at = np.nonzero(th >= level)[0]
-    if not at.size:
-        return None
-    i = int(at.max())
-    if i + 1 >= len(x):
-        return float(x[i])
-    return float(x[i] + (th[i] - level) / (th[i] - th[i + 1]) * (x[i + 1] - x[i]))
-
-
-def volume_front(x: np.ndarray, th: np.ndarray, fraction: float) -> float:
-    """x [m] behind which ``fraction`` of the deposit's volume lies, each column's volume
-    spread evenly over its width (an integral measure: no thickness threshold)."""
-    dx = x[1] - x[0]
-    edges = np.concatenate(([x[0] - 0.5 * dx], x + 0.5 * dx))
-    cum = np.concatenate(([0.0], np.cumsum(th))) / th.sum()
-    return float(np.interp(fraction, cum, edges))
 
 
 def grain_fronts(out: Path, s: dict[str, Any], d: float) -> dict[str, Any]:

@@ -70,8 +70,8 @@ LABELS = {
 NUMBERS = {"aspect_ratio", "runout_rel", "final_height_rel"}
 DISCRETE = {0.5: (0.89, 0.49), 1.42: (3.42, 0.75), 6.26: (12.37, 1.26)}
 #: the solver's wall-clock limit per run [s]: the slowest column took 230 s alone and 300 s
-#: was not enough for the fc a = 1 beside another run
-TIMEOUT_S = 900.0
+#: was not enough for the fc a = 1 beside another run, 900 s for the glass a = 3 beside three
+TIMEOUT_S = 3600.0
 FIELDS = (
     "id", "study", "aspect_ratio", "initial_height_m", "initial_length_m", "status",
     "runout_rel", "runout_law_rel", "runout_over_law", "final_height_rel",

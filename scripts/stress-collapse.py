@@ -25,8 +25,10 @@ Each run is ``fricoll.run(scene, out=DIR/runs/<id>, plot=False)``; a failure is 
 ``failed`` and its cause, the case kept), never a crash. ``checks`` compares a finished run with
 issue 8's bounds: |mass_rel_error| <= 1e-6, alpha in [0, 1] +- 1e-3 (the runner's own bound), no
 NaN in the log, the front at rest over the last tenth of the run (within one cell), and the
-runout within the 25 % band of the law of Lajeunesse et al. (2005). ``d_runout`` is the change
-of dL/L0 from the base's own default run. ``busy``: the machine's busy cores during the run.
+runout within the 25 % band of the law of Lajeunesse et al. (2005). ``front_1d_lin_rel`` is
+dL/L0 at the front where the deposit is one grain thick, between column centres (the
+half-cell runout is quantised to the cell); ``d_runout`` its change from the base's own default
+run. ``busy``: the machine's busy cores during the run.
 
 Writes ``DIR/stress-collapse.csv`` (row by row) and ``DIR/stress-collapse.md``, and prints the
 markdown table. ``--jobs 2`` runs two at a time on the 2-core project machine (~20 min).
@@ -66,12 +68,14 @@ FC_RUNS = {
 #: write times from 0.9 of it to its end, 60 frames (fricoll.foam.collapse's STOP_TAIL, FRAMES)
 TAIL = 5.0 / 60.0
 H0 = 0.15  #: [m], the scene's column height: the run's time when a row does not have it
+GRAIN = 1.15e-3  #: [m], the scene's particle_diameter
 
 COLUMNS = (
     "id", "closure", "varied", "value", "cells", "max_delta_t_times", "max_courant_set",
     "regularization", "viscosity_cap", "pressure_floor_Pa", "percolation_velocity_m_s",
     "air_viscosity_factor", "outcome", "cause", "checks", "nan", "time_steps", "max_courant",
-    "runout_rel", "d_runout", "runout_over_law", "final_height_rel", "final_height_over_law",
+    "runout_rel", "front_1d_lin_rel", "d_runout", "runout_over_law", "final_height_rel",
+    "final_height_over_law",
     "mass_rel_error", "alpha_min", "alpha_max", "trapped_air_rel", "front_speed_final_m_s",
     "front_settled_time_s", "simulated_time_s", "cell_size_m", "solver_wall_time_s", "wall_s",
     "busy",
@@ -169,6 +173,21 @@ def log_facts(log: Path) -> dict[str, Any]:
     return out
 
 
+def grain_front(run_dir: Path) -> float | None:
+    """dL/L0 at the front where the final deposit is one grain thick (d = 1.15 mm),
+    interpolated between column centres (fricoll.foam.collapse.level_front)."""
+    import numpy as np
+
+    from fricoll.foam.collapse import level_front
+
+    path = run_dir / "deposit.csv"
+    if not path.is_file():
+        return None
+    data = np.loadtxt(path, delimiter=",", skiprows=1)
+    x = level_front(data[:, 0], data[:, 1], GRAIN)
+    return None if x is None else (x - L0) / L0
+
+
 def checks(row: dict[str, Any]) -> str:
     broke = []
 
@@ -240,6 +259,7 @@ def one(args: tuple[Spec, Path, bool]) -> dict[str, Any]:
         row.update(simulated_time_s=s["simulated_time_s"], cell_size_m=s["cell_size_m"])
         row["nan"] = log_facts(res.case / "log.interFoam").get("nan", False)
         row["checks"] = checks(row)
+        row["front_1d_lin_rel"] = grain_front(run_dir)
         if not keep:
             shutil.rmtree(res.case, ignore_errors=True)
     finally:
@@ -260,8 +280,10 @@ def fmt(v: Any, key: str) -> str:
     if isinstance(v, float):
         if key in ("wall_s", "solver_wall_time_s", "time_steps"):
             return f"{v:.0f}"
-        if key in ("busy", "runout_rel", "final_height_rel", "runout_over_law"):
+        if key in ("busy", "runout_over_law"):
             return f"{v:.2f}"
+        if key in ("runout_rel", "front_1d_lin_rel", "final_height_rel"):
+            return f"{v:.3f}"
         if key == "d_runout":
             return f"{v:+.3f}"
         if key == "alpha_max" and v > 1:
@@ -274,7 +296,8 @@ def fmt(v: Any, key: str) -> str:
 
 TABLE = (
     ("closure", "closure"), ("varied", "varied"), ("value", "value"), ("time_steps", "steps"),
-    ("max_courant", "max Co"), ("runout_rel", "dL/L0"), ("d_runout", "change"),
+    ("max_courant", "max Co"), ("runout_rel", "dL/L0"), ("front_1d_lin_rel", "at 1 d"),
+    ("d_runout", "change"),
     ("runout_over_law", "/ law"), ("final_height_rel", "H_f/L0"),
     ("mass_rel_error", "volume"), ("alpha_min", "alpha min"), ("alpha_max", "alpha max"),
     ("trapped_air_rel", "trapped air"), ("nan", "NaN"), ("solver_wall_time_s", "interFoam s"),
@@ -289,9 +312,10 @@ def table(rows: list[dict[str, Any]]) -> str:
 
 def finish(rows: list[dict[str, Any]]) -> None:
     """Each row's change of runout against its base's default run."""
-    base = {r["closure"]: r.get("runout_rel") for r in rows if r["varied"] == "default"}
+    key = "front_1d_lin_rel"
+    base = {r["closure"]: r.get(key) for r in rows if r["varied"] == "default"}
     for r in rows:
-        ref, v = base.get(r["closure"]), r.get("runout_rel")
+        ref, v = base.get(r["closure"]), r.get(key)
         r["d_runout"] = v - ref if isinstance(v, float) and isinstance(ref, float) else None
 
 
@@ -312,6 +336,7 @@ def retable(paths: list[Path], out: Path) -> int:
                 row["nan"] = r.get("nan") == "True"
                 if row.get("outcome") == "ok":
                     row["checks"] = checks(row)
+                    row["front_1d_lin_rel"] = grain_front(path.parent / "runs" / r["id"])
                 by_id[r["id"]] = row
     order = {s.id: i for i, s in enumerate(specs())}  # ids no longer swept are left out
     rows = sorted((r for r in by_id.values() if r["id"] in order), key=lambda r: order[r["id"]])

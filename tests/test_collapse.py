@@ -28,9 +28,11 @@ from fricoll.foam.collapse import (
     front_position,
     lajeunesse_height,
     lajeunesse_runout,
+    level_front,
     plan_collapse,
     thickness,
     trapped_air,
+    volume_front,
     write_collapse_case,
 )
 from fricoll.foam.environment import FoamEnvironment
@@ -207,6 +209,19 @@ def test_front_is_the_last_column_with_half_a_cell_of_grains() -> None:
     np.testing.assert_allclose(thickness(a, plan), [0.03, 0.03, 0.006, 0.004, 0, 0])
     assert front_position(a, plan) == pytest.approx(0.03)
     assert front_position(np.zeros((4, 6)), plan) == 0.0
+
+
+def test_fronts_between_column_centres_and_by_volume_on_a_wedge() -> None:
+    dx = 0.01
+    x = (np.arange(50) + 0.5) * dx
+    th = np.clip(0.2 * (0.3 - x), 0.0, None)  # a wedge ending at x = 0.3 m, 0.06 m high
+    for level in (0.001, 0.01, 0.03):
+        assert level_front(x, th, level) == pytest.approx(0.3 - level / 0.2, abs=1e-12)
+    assert level_front(x, th, 0.1) is None
+    # volume behind x of a wedge: 1 - (1 - x/0.3)^2, up to the columns' discretisation
+    for q in (0.5, 0.9, 0.99):
+        assert volume_front(x, th, q) == pytest.approx(0.3 * (1 - math.sqrt(1 - q)), abs=dx)
+    assert volume_front(x, th, 1.0) == pytest.approx(0.3, abs=dx)
 
 
 def test_trapped_air_is_the_air_under_each_columns_highest_full_cell() -> None:

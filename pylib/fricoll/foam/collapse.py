@@ -322,6 +322,28 @@ def front_position(alpha: np.ndarray, plan: CollapsePlan) -> float:
     return float((cols.max() + 1) * plan.cell) if cols.size else 0.0
 
 
+def level_front(x: np.ndarray, th: np.ndarray, level: float) -> float | None:
+    """x [m] where the deposit's thickness ``th`` [m] (at column centres ``x``) last falls
+    below ``level`` [m], linear between the two columns that straddle it; None when no column
+    reaches it (docs/benchmarks.md: the front at 1 to 10 grains)."""
+    at = np.nonzero(th >= level)[0]
+    if not at.size:
+        return None
+    i = int(at.max())
+    if i + 1 >= len(x):
+        return float(x[i])
+    return float(x[i] + (th[i] - level) / (th[i] - th[i + 1]) * (x[i + 1] - x[i]))
+
+
+def volume_front(x: np.ndarray, th: np.ndarray, fraction: float) -> float:
+    """x [m] behind which ``fraction`` of the deposit's volume lies, each column's volume
+    spread evenly over its width (an integral measure: no thickness threshold)."""
+    dx = x[1] - x[0]
+    edges = np.concatenate(([x[0] - 0.5 * dx], x + 0.5 * dx))
+    cum = np.concatenate(([0.0], np.cumsum(th))) / th.sum()
+    return float(np.interp(fraction, cum, edges))
+
+
 def trapped_air(alpha: np.ndarray, plan: CollapsePlan) -> float:
     """The air under the deposit's surface [m^2 of the 2-D mesh]: in each column of cells,
     the air fraction 1 - alpha summed over the cells below its highest cell with alpha >= 0.5
