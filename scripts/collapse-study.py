@@ -223,7 +223,10 @@ def main() -> int:
     if args.rows_from:
         new = {r["id"] for r in rows}
         kept = [r for r in read_rows(args.rows_from) if r["id"] not in new]
-        whole = sorted(kept + rows, key=lambda r: list(STUDIES).index(r["study"]))
+        whole = sorted(
+            kept + rows,
+            key=lambda r: (list(STUDIES).index(r["study"]), float(r["aspect_ratio"])),
+        )
         with (out / "collapse-study.csv").open("w", newline="") as f:
             w = csv.DictWriter(f, FIELDS, extrasaction="ignore")
             w.writeheader()
