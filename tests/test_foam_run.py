@@ -201,6 +201,9 @@ def test_ctrl_c_stops_and_keeps_the_case(foam: FoamEnvironment, tmp_path: Path) 
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # a terminal's foreground run: SIGINT at its default even when these tests were started
+        # in the background by a non-interactive shell (which starts them with SIGINT ignored)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     time.sleep(4.0)
     assert proc.poll() is None, "the slow run ended before the interrupt"

@@ -235,7 +235,15 @@ def test_an_interrupted_sweep_resumes_where_it_stopped(
         "1",
         "--quiet",
     ]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        args,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        # a terminal's foreground run: SIGINT at its default even when these tests were started
+        # in the background by a non-interactive shell (which starts them with SIGINT ignored)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     _wait_for(lambda: _done(out) >= 3 or proc.poll() is not None, 300, "3 finished points")
     assert proc.poll() is None, "the sweep finished before it could be interrupted"
     proc.send_signal(signal.SIGINT)
