@@ -31,7 +31,8 @@ half-cell runout is quantised to the cell); ``d_runout`` its change from the bas
 run. ``busy``: the machine's busy cores during the run.
 
 Writes ``DIR/stress-collapse.csv`` (row by row) and ``DIR/stress-collapse.md``, and prints the
-markdown table. ``--jobs 2`` runs two at a time on the 2-core project machine (~20 min).
+markdown table. ``--jobs 2`` runs two at a time (the 22 runs took about 26 min one at a
+time, beside other runs).
 """
 
 from __future__ import annotations
