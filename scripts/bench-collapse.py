@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import re
 import shutil
 import subprocess
@@ -50,17 +49,7 @@ import numpy as np  # noqa: E402
 
 from fricoll.base.errors import SolverError  # noqa: E402
 from fricoll.foam.collapse import level_front, volume_front  # noqa: E402
-
-
-def busy_cpu() -> tuple[float, float]:
-    """(busy jiffies, wall time) now, from /proc/stat."""
-    f = [float(x) for x in Path("/proc/stat").read_text().split("\n")[0].split()[1:]]
-    return sum(f) - f[3] - f[4], time.monotonic()
-
-
-def busy_since(t0: tuple[float, float]) -> float:
-    b1, w1 = busy_cpu()
-    return (b1 - t0[0]) / 100.0 / max(w1 - t0[1], 1e-9)
+from study_rows import busy_cpu, busy_since, richardson  # noqa: E402  (beside this file)
 
 
 def scene_with(base: dict[str, Any], **scenario: Any) -> dict[str, Any]:
@@ -77,7 +66,7 @@ def one_run(base: dict[str, Any], out: Path, parallel: int = 1, **scenario: Any)
     s = res.summary
     return {
         "wall_s": time.perf_counter() - t,
-        "busy": busy_since(t0),
+        "busy": busy_since(t0)[1],
         **grain_fronts(out, s, base["material"]["particle_diameter"]),
         **{
             k: s[k]
@@ -123,16 +112,6 @@ def front_keys() -> list[str]:
     ]
 
 
-def richardson(f1: float, f2: float, f4: float) -> tuple[float, float] | None:
-    """(observed order, extrapolated value) from a measure on meshes n, 2n and 4n; None when
-    the differences do not shrink monotonically (no asymptotic convergence to extrapolate)."""
-    d1, d2 = f2 - f1, f4 - f2
-    if d1 == 0 or d2 == 0 or d2 / d1 <= 0 or abs(d2) >= abs(d1):
-        return None
-    p = math.log(d1 / d2) / math.log(2.0)
-    return p, f4 + d2 / (2.0**p - 1.0)
-
-
 def by_hand(case: Path, bashrc: str) -> dict[str, Any]:
     """./Allclean && ./Allrun as the solver account; wall time per step of interFoam."""
     subprocess.run(["chown", "-R", "fricoll", str(case)], check=True)
@@ -146,7 +125,7 @@ def by_hand(case: Path, bashrc: str) -> dict[str, Any]:
     steps = len(re.findall(r"^Time = ", log, re.M))
     exe = float(re.findall(r"ExecutionTime = (\S+) s", log)[-1])
     return {"steps": steps, "execution_s": exe, "per_step_ms": 1e3 * exe / steps,
-            "busy": busy_since(t0)}  # fmt: skip
+            "busy": busy_since(t0)[1]}  # fmt: skip
 
 
 def fixed_steps(case: Path, n: int) -> None:

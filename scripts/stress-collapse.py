@@ -40,16 +40,19 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import re
 import sys
-import time
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from study_rows import markdown_table, run_rows  # scripts/study_rows.py, beside this file
+from study_rows import (  # scripts/study_rows.py, beside this file
+    busy_cpu,
+    busy_since,
+    markdown_table,
+    run_rows,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "pylib"))
@@ -149,12 +152,6 @@ def scene_data(spec: Spec) -> dict[str, Any]:
     return data
 
 
-def busy_cpu() -> tuple[float, float]:
-    with open("/proc/stat") as f:
-        v = [int(x) for x in f.readline().split()[1:9]]
-    return time.perf_counter(), (sum(v) - v[3] - v[4]) / os.sysconf("SC_CLK_TCK")
-
-
 def log_facts(log: Path) -> dict[str, Any]:
     """NaN, steps, max Courant and alpha's range, read back from an interFoam log."""
     if not log.is_file():
@@ -243,7 +240,7 @@ def one(args: tuple[Spec, Path, bool]) -> dict[str, Any]:
         collapse.AIR_VISCOSITY_FACTOR = spec.air_factor
     run_dir = out / "runs" / spec.id
     shutil.rmtree(run_dir, ignore_errors=True)
-    t0, c0 = busy_cpu()
+    mark = busy_cpu()
     try:
         res = run(data, run_dir, plot=False, progress=False, timeout_s=TIMEOUT_S)
     except SolverError as exc:
@@ -265,8 +262,7 @@ def one(args: tuple[Spec, Path, bool]) -> dict[str, Any]:
             shutil.rmtree(res.case, ignore_errors=True)
     finally:
         collapse.MAX_DELTA_T_TIMES, collapse.AIR_VISCOSITY_FACTOR = saved
-    t1, c1 = busy_cpu()
-    row["wall_s"], row["busy"] = t1 - t0, (c1 - c0) / (t1 - t0)
+    row["wall_s"], row["busy"] = busy_since(mark)
     sc = data["scenario"]
     row["pressure_floor_Pa"] = sc.get("pressure_floor", 0.0)
     row.setdefault("percolation_velocity_m_s", sc.get("percolation_velocity"))
@@ -375,7 +371,7 @@ def main() -> int:
     from fricoll.base.jsonout import machine_info
 
     info = machine_info()
-    t0, c0 = busy_cpu()
+    mark = busy_cpu()
     rows = run_rows(
         one,
         [(s, a.out, a.keep) for s in todo],
@@ -394,10 +390,10 @@ def main() -> int:
         w = csv.DictWriter(f, COLUMNS, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
-    t1, c1 = busy_cpu()
+    wall, busy = busy_since(mark)
     head = (
-        f"{len(rows)} runs in {t1 - t0:.0f} s wall, {a.jobs} at a time, busy cores "
-        f"{(c1 - c0) / (t1 - t0):.2f}; {info['cpu_model']}, {info['nproc']} cores, {info['os']}, "
+        f"{len(rows)} runs in {wall:.0f} s wall, {a.jobs} at a time, busy cores {busy:.2f}; "
+        f"{info['cpu_model']}, {info['nproc']} cores, {info['os']}, "
         f"Python {info['python']}, {info['date_utc']}"
     )
     md = table(rows)

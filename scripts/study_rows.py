@@ -4,11 +4,16 @@
 processes and writes each returned row to ``path`` as it arrives (flushed, so a stopped study
 keeps its finished rows), printing ``describe(row)``; returns the rows in ``todo``'s order.
 ``markdown_table(rows, columns, text, fmt)``: the rows as a markdown table.
+``busy_cpu()`` and ``busy_since(mark)``: the machine's busy cores over a span (/proc/stat).
+``richardson(coarse, mid, fine, ratio)``: the observed order and the extrapolated value.
 """
 
 from __future__ import annotations
 
 import csv
+import math
+import os
+import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -58,3 +63,31 @@ def markdown_table(
             cells[keys.index("outcome")] = f"failed: {r.get('cause', '')}"
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def busy_cpu() -> tuple[float, float]:
+    """(wall clock [s], the machine's busy CPU time so far [s]) now, from /proc/stat."""
+    with open("/proc/stat") as f:
+        v = [int(x) for x in f.readline().split()[1:9]]
+    return time.perf_counter(), (sum(v) - v[3] - v[4]) / os.sysconf("SC_CLK_TCK")
+
+
+def busy_since(mark: tuple[float, float]) -> tuple[float, float]:
+    """(wall time [s], mean busy cores) since ``mark`` (a ``busy_cpu()``): 1 when one core
+    was busy all along."""
+    t1, c1 = busy_cpu()
+    wall = max(t1 - mark[0], 1e-9)
+    return wall, (c1 - mark[1]) / wall
+
+
+def richardson(
+    coarse: float, mid: float, fine: float, ratio: float = 2.0
+) -> tuple[float, float] | None:
+    """(observed order, extrapolated value) of a measure on three meshes each refined by
+    ``ratio``; None when the differences do not shrink monotonically (no asymptotic
+    convergence to extrapolate)."""
+    d1, d2 = mid - coarse, fine - mid
+    if d1 == 0 or d2 == 0 or d2 / d1 <= 0 or abs(d2) >= abs(d1):
+        return None
+    p = math.log(d1 / d2) / math.log(ratio)
+    return p, fine + d2 / (ratio**p - 1.0)

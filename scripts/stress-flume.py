@@ -1,0 +1,368 @@
+#!/usr/bin/env python3
+"""Stress sweep and mesh convergence of the USGS flume surge (interFoam, issue 8): try to break it.
+
+Usage: .venv/bin/python scripts/stress-flume.py [--out DIR] [--jobs N] [--quick]
+       [--only ID,...] [--keep]
+
+The base: scenes/usgs-flume.toml (mu(I), mu_s 0.70 as calibrated, the 60 m pad) on a mesh
+twice as coarse along the bed as the shipped one: ``cell_size`` = 20 ``cell_height``, the
+shipped cell_height h_g/64 = 2.6 cm (h_g = 1.667 m, the release's thickness), 8 343 cells. The
+surge's body is 6 to 11 cm deep at the gauges, so the cells normal to the bed are the scarce
+resolution; the coarser cells along the bed halve the cost. Axes, one at a time around the
+base:
+
+* mesh (``mesh-*``): ``[scenario] cell_height`` h_g/32 and h_g/128 at the base's cell_size
+  (0.52 m), and ``cell_size`` 1.04 m and 0.26 m (the shipped mesh) at the base's cell_height:
+  the front speed and the runout against each direction's cell size, with Richardson's
+  extrapolation over each series of three;
+* time step: ``[scenario] max_courant`` 0.25 and 0.9 (the base 0.5);
+* the pressure correctors (fricoll.foam.flume.CORRECTORS, monkeypatched) 8 and 16 (the base 4):
+  the collapse needed more where the capped viscosity's diffusion number is large;
+* regularisation: ``[solver] regularization`` (the shear-rate floor, x sqrt(g/h_g)) 1e-5 and
+  1e-2 (default 1e-4); ``[solver] viscosity_cap`` (x sqrt(g h_g^3)) 10 and 1000 (default 100);
+  ``[scenario] pressure_floor`` 1e-3 and 1e-2 x rho' g h_g (default 0).
+
+The air's viscosity factor is not an axis: its trials (docs/stability.md) cut the time step
+to 1e-4 s at x 100 and let sheets of grains ride on air at x 1e4, each by hand.
+
+Each run is ``fricoll.run(scene, out=DIR/runs/<id>, plot=False)``; a failure is a row (outcome
+``failed`` and its cause, the case kept), never a crash. ``checks`` compares a finished run
+with issue 8's bounds: |mass_rel_error| <= 1e-6 (what left through the open top and outlet
+counted), alpha in [0, 1] +- 1e-3, no NaN in the log, the front past all three gauges, the
+deposit inside the domain and at rest (its front moved less than one column over the last
+tenth of the run). ``d_speed`` and ``d_runout``: the change of the front speed (32 to 90 m)
+and of the runout on the pad from the base. ``busy``: the machine's busy cores during the run.
+
+Writes ``DIR/stress-flume.csv`` (row by row: a stopped sweep keeps its rows),
+``DIR/stress-flume.md`` and ``DIR/stress-flume.json``, and prints the markdown tables. The 15
+runs take about an hour one at a time on the 2-core project machine (two side by side gain
+little there).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import re
+import shutil
+import sys
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from study_rows import (  # beside this file
+    busy_cpu,
+    busy_since,
+    markdown_table,
+    richardson,
+    run_rows,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "pylib"))
+
+SCENE = ROOT / "scenes" / "usgs-flume.toml"
+H_G = 1.667  #: [m], the scene's [channel] depth: the release's thickness at the gate
+CELL_HEIGHT = H_G / 64  #: [m], the shipped bed cells' height (the scene's default)
+BASE_ALONG = 20.0  #: the base's cell_size / cell_height (the shipped mesh: 10)
+NAN = re.compile(r"\bnan\b", re.IGNORECASE)
+TIMEOUT_S = 3600.0
+
+COLUMNS = (
+    "id", "varied", "value", "cells", "cell_size_m", "cell_height_m", "max_courant_set",
+    "correctors", "regularization", "viscosity_cap", "pressure_floor_Pa", "outcome", "cause",
+    "checks", "nan", "time_steps", "max_courant", "front_speed_m_s", "d_speed",
+    "speed_32_66_m_s", "speed_66_90_m_s", "arrival_32_s", "arrival_90_s", "peak_32_m",
+    "peak_66_m", "peak_90_m", "runout_m", "d_runout", "deposit_on_pad_m3", "mass_rel_error",
+    "outflow_outlet_rel", "outflow_atmosphere_rel", "alpha_min", "alpha_max",
+    "front_speed_final_m_s", "reached_domain_end", "simulated_time_s", "solver_wall_time_s",
+    "wall_s", "busy",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Spec:
+    id: str
+    varied: str
+    value: str
+    scenario: dict[str, Any] = field(default_factory=dict)  #: [scenario] keys over the base's
+    solver: dict[str, Any] = field(default_factory=dict)  #: [solver] keys
+    correctors: int | None = None  #: fricoll.foam.flume.CORRECTORS, None: the module's
+    floor_ratio: float | None = None  #: pressure_floor / (rho' g h_g)
+    quick: bool = False
+
+
+def base_mesh(cell_height: float = CELL_HEIGHT, along: float = BASE_ALONG) -> dict[str, float]:
+    return {"cell_height": round(cell_height, 9), "cell_size": round(along * CELL_HEIGHT, 9)}
+
+
+def specs() -> list[Spec]:
+    s = [Spec("default", "default", "base", quick=True)]
+    for n in (32, 128):
+        mesh = base_mesh(H_G / n)
+        s.append(Spec(f"mesh-height-hg{n}", "cell_height", f"h_g/{n}", mesh, quick=n == 32))
+    for along in (40.0, 10.0):
+        mesh = base_mesh(along=along)
+        s.append(Spec(f"mesh-along-{mesh['cell_size']:.2f}", "cell_size", f"{along:g} x", mesh))
+    for co in (0.25, 0.9):
+        s.append(Spec(f"max_courant-{co}", "max_courant", str(co), {"max_courant": co}))
+    for n in (8, 16):
+        s.append(Spec(f"correctors-{n}", "correctors", str(n), correctors=n))
+    for reg in (1e-5, 1e-2):
+        s.append(Spec(f"regularization-{reg:g}", "regularization", f"{reg:g}",
+                      solver={"regularization": reg}))  # fmt: skip
+    for cap in (10.0, 1000.0):
+        s.append(Spec(f"viscosity_cap-{cap:g}", "viscosity_cap", f"{cap:g}",
+                      solver={"viscosity_cap": cap}))  # fmt: skip
+    for r in (1e-3, 1e-2):
+        s.append(Spec(f"pressure_floor-{r:g}", "pressure_floor", f"{r:g} x rho' g h_g",
+                      floor_ratio=r))  # fmt: skip
+    return s
+
+
+def scene_data(spec: Spec) -> dict[str, Any]:
+    data = tomllib.loads(SCENE.read_text())
+    data["name"] = f"stress-flume-{spec.id}"
+    sc = data["scenario"]
+    sc.update(base_mesh())
+    sc.update(spec.scenario)
+    if spec.solver:
+        data.setdefault("solver", {}).update(spec.solver)
+    if spec.floor_ratio is not None:
+        m, ch = data["material"], data["channel"]
+        buoyant = m["solid_fraction"] * (m["particle_density"] - m["fluid_density"])
+        sc["pressure_floor"] = spec.floor_ratio * buoyant * 9.81 * ch["depth"]
+    return data
+
+
+def log_facts(log: Path) -> dict[str, Any]:
+    """NaN and the time steps, read back from an interFoam log."""
+    if not log.is_file():
+        return {}
+    text = log.read_text(errors="replace")
+    return {
+        "nan": bool(NAN.search(text)),
+        "time_steps": len(re.findall(r"^Time = ", text, re.MULTILINE)),
+    }
+
+
+def val(row: dict[str, Any], key: str) -> float:
+    v = row.get(key)
+    try:
+        return float(v) if v not in (None, "") else math.nan
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def checks(row: dict[str, Any]) -> str:
+    broke = []
+    if not abs(val(row, "mass_rel_error")) <= 1e-6:
+        broke.append("mass>1e-6")
+    if not (val(row, "alpha_min") >= -1e-3 and val(row, "alpha_max") <= 1 + 1e-3):
+        broke.append("alpha out of [0,1]+-1e-3")
+    if row.get("nan"):
+        broke.append("NaN")
+    if math.isnan(val(row, "arrival_90_s")):
+        broke.append("not past 90 m")
+    if row.get("reached_domain_end"):
+        broke.append("left the domain")
+    moved = val(row, "front_speed_final_m_s") * 0.1 * val(row, "simulated_time_s")
+    if not moved <= 1.01 * val(row, "cell_size_m"):
+        broke.append("front moving")
+    return "pass" if not broke else " ".join(broke)
+
+
+def one(args: tuple[Spec, Path, bool]) -> dict[str, Any]:
+    spec, out, keep = args
+    import fricoll.foam.flume as flume
+    from fricoll.api import run
+    from fricoll.base.errors import FricollError, SolverError
+
+    data = scene_data(spec)
+    sc, solver = data["scenario"], data.get("solver", {})
+    row: dict[str, Any] = {
+        "id": spec.id,
+        "varied": spec.varied,
+        "value": spec.value,
+        "max_courant_set": sc.get("max_courant", 0.5),
+        "correctors": spec.correctors or flume.CORRECTORS,
+        "regularization": solver.get("regularization", 1e-4),
+        "viscosity_cap": solver.get("viscosity_cap", 100.0),
+        "pressure_floor_Pa": sc.get("pressure_floor", 0.0),
+        "cell_size_m": sc["cell_size"],
+        "cell_height_m": sc["cell_height"],
+    }
+    saved = flume.CORRECTORS
+    if spec.correctors is not None:
+        flume.CORRECTORS = spec.correctors
+    run_dir = out / "runs" / spec.id
+    shutil.rmtree(run_dir, ignore_errors=True)
+    mark = busy_cpu()
+    try:
+        res = run(data, run_dir, plot=False, progress=False, timeout_s=TIMEOUT_S)
+    except SolverError as exc:
+        row.update(outcome="failed", cause=exc.cause.splitlines()[0][:200], checks="-")
+        row.update(log_facts(exc.log) if exc.log else {})
+    except FricollError as exc:
+        cause = f"{type(exc).__name__}: {exc}".replace("\n", " ")[:200]
+        row.update(outcome="failed", cause=cause, checks="-")
+        row.update(log_facts(run_dir / "case" / "log.interFoam"))
+    else:
+        s = res.summary
+        row.update({k: s[k] for k in COLUMNS if k in s})
+        for g, t, peak in zip(s["gauges_m"], s["front_arrival_s"], s["peak_depth_m"], strict=True):
+            row[f"arrival_{g:g}_s"], row[f"peak_{g:g}_m"] = t, peak
+        speeds = s["front_speed_between_gauges_m_s"]
+        row["speed_32_66_m_s"], row["speed_66_90_m_s"] = [*speeds, None, None][:2]
+        row.update(outcome="ok", cause="")
+        row["nan"] = log_facts(res.case / "log.interFoam").get("nan", False)
+        row["checks"] = checks(row)
+        if not keep:
+            shutil.rmtree(res.case, ignore_errors=True)
+    finally:
+        flume.CORRECTORS = saved
+    row["wall_s"], row["busy"] = busy_since(mark)
+    return row
+
+
+def finish(rows: list[dict[str, Any]]) -> None:
+    """Each row's change of front speed (relative) and runout [m] from the base."""
+    base = next((r for r in rows if r["id"] == "default" and r["outcome"] == "ok"), None)
+    for r in rows:
+        ok = base is not None and r["outcome"] == "ok"
+        u, u0 = val(r, "front_speed_m_s"), val(base or {}, "front_speed_m_s")
+        r["d_speed"] = u / u0 - 1 if ok else None
+        r["d_runout"] = val(r, "runout_m") - val(base or {}, "runout_m") if ok else None
+
+
+def convergence(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The two mesh series (normal to the bed, along it), three meshes each, extrapolated."""
+    by_id = {r["id"]: r for r in rows}
+    series = {
+        "cell_height (cell_size 0.52 m)": ["mesh-height-hg32", "default", "mesh-height-hg128"],
+        "cell_size (cell_height h_g/64)": ["mesh-along-1.04", "default", "mesh-along-0.26"],
+    }
+    out = []
+    for name, ids in series.items():
+        got = [by_id.get(i) for i in ids]
+        if not all(r and r["outcome"] == "ok" for r in got):
+            continue
+        entry: dict[str, Any] = {"series": name, "ids": ids}
+        for key in ("front_speed_m_s", "runout_m", "speed_66_90_m_s", "peak_66_m"):
+            v = [val(r, key) for r in got if r]
+            order, ext = richardson(*v) or (math.nan, math.nan)
+            entry[key] = {"values": v, "extrapolated": ext, "order": order}
+        out.append(entry)
+    return out
+
+
+def fmt(v: Any, key: str) -> str:
+    if v is None or v == "" or (isinstance(v, float) and math.isnan(v)):
+        return "—"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        if key in ("wall_s", "solver_wall_time_s", "time_steps", "pressure_floor_Pa"):
+            return f"{v:.0f}"
+        if key in ("busy", "max_courant", "runout_m", "d_runout"):
+            return f"{v:+.2f}" if key == "d_runout" else f"{v:.2f}"
+        if key in ("front_speed_m_s", "speed_32_66_m_s", "speed_66_90_m_s"):
+            return f"{v:.2f}"
+        if key == "d_speed":
+            return f"{100 * v:+.1f} %"
+        if key in ("peak_32_m", "peak_66_m", "peak_90_m", "cell_size_m", "cell_height_m"):
+            return f"{v:.3f}"
+        if key == "alpha_max" and v > 1:
+            return f"1 + {v - 1:.1e}"
+        if key in ("mass_rel_error", "alpha_min", "outflow_outlet_rel"):
+            return f"{v:.1e}"
+        return f"{v:.3g}"
+    return str(v)
+
+
+TABLE = (
+    ("varied", "varied"), ("value", "value"), ("cells", "cells"), ("time_steps", "steps"),
+    ("max_courant", "max Co"), ("front_speed_m_s", "front 32-90 m/s"), ("d_speed", "change"),
+    ("speed_66_90_m_s", "66-90 m/s"), ("peak_66_m", "peak at 66 m"), ("runout_m", "runout m"),
+    ("d_runout", "change m"), ("mass_rel_error", "volume"), ("outflow_outlet_rel", "out"),
+    ("alpha_min", "alpha min"), ("alpha_max", "alpha max"), ("nan", "NaN"),
+    ("solver_wall_time_s", "interFoam s"), ("busy", "busy"), ("outcome", "outcome"),
+    ("checks", "checks"),
+)  # fmt: skip
+TEXT = ("varied", "value", "nan", "outcome", "checks")
+
+
+def convergence_table(conv: list[dict[str, Any]]) -> str:
+    lines = [
+        "| series | quantity | coarse | base | fine | extrapolated | order |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for e in conv:
+        for key in ("front_speed_m_s", "runout_m", "speed_66_90_m_s", "peak_66_m"):
+            q = e[key]
+            cells = [f"{x:.3f}" for x in q["values"]]
+            ext = "—" if math.isnan(q["extrapolated"]) else f"{q['extrapolated']:.3f}"
+            order = "—" if math.isnan(q["order"]) else f"{q['order']:.2f}"
+            lines.append(f"| {e['series']} | {key} | {' | '.join(cells)} | {ext} | {order} |")
+    return "\n".join(lines)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default="/tmp/fricoll-stress-flume", type=Path)
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--quick", action="store_true", help="the base and h_g/32 only")
+    ap.add_argument("--only", help="comma-separated run ids")
+    ap.add_argument("--keep", action="store_true", help="keep the cases of finished runs")
+    a = ap.parse_args()
+    todo = specs()
+    if a.only:
+        ids = set(a.only.split(","))
+        todo = [s for s in todo if s.id in ids]
+    elif a.quick:
+        todo = [s for s in todo if s.quick]
+    a.out.mkdir(parents=True, exist_ok=True)
+    from fricoll.base.jsonout import machine_info
+
+    info = machine_info()
+    mark = busy_cpu()
+    rows = run_rows(
+        one,
+        [(s, a.out, a.keep) for s in todo],
+        a.out / "stress-flume.raw.csv",
+        COLUMNS,
+        a.jobs,
+        lambda r: (
+            f"{r['id']}: {r['outcome']} {r.get('checks', '')} {r['wall_s']:.0f} s "
+            f"front {r.get('front_speed_m_s')} {r.get('cause', '')}"
+        ),
+    )
+    finish(rows)
+    with (a.out / "stress-flume.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    conv = convergence(rows)
+    wall, busy = busy_since(mark)
+    head = (
+        f"{len(rows)} runs in {wall:.0f} s wall, {a.jobs} at a time, busy cores {busy:.2f}; "
+        f"{info['cpu_model']}, {info['nproc']} cores, {info['os']}, Python {info['python']}, "
+        f"{info['date_utc']}"
+    )
+    md = head + "\n\n" + markdown_table(rows, TABLE, TEXT, fmt)
+    if conv:
+        md += "\n\n" + convergence_table(conv)
+    (a.out / "stress-flume.md").write_text(md + "\n")
+    (a.out / "stress-flume.json").write_text(
+        json.dumps({"machine": info, "rows": rows, "convergence": conv}, indent=1, default=str)
+        + "\n"
+    )
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
