@@ -2,7 +2,7 @@
 """Stress sweep and mesh convergence of the USGS flume surge (interFoam, issue 8): try to break it.
 
 Usage: .venv/bin/python scripts/stress-flume.py [--out DIR] [--jobs N] [--quick]
-       [--only ID,...] [--keep]
+       [--only ID,...] [--keep] [--retable RAW.csv ...]
 
 The base: scenes/usgs-flume.toml (mu(I), mu_s 0.70 as calibrated, the 60 m pad) on a mesh
 twice as coarse along the bed as the shipped one: ``cell_size`` = 20 ``cell_height``, the
@@ -33,7 +33,11 @@ deposit inside the domain and at rest (its front moved less than one column over
 tenth of the run). ``d_speed`` and ``d_runout``: the change of the front speed (32 to 90 m)
 and of the runout on the pad from the base. ``busy``: the machine's busy cores during the run.
 
-Writes ``DIR/stress-flume.csv`` (row by row: a stopped sweep keeps its rows),
+``--only`` runs the ids given, in that order. ``--retable`` makes no runs: the tables again from
+raw CSVs of earlier (or stopped) sweeps, later rows replacing earlier ids.
+
+Writes ``DIR/stress-flume.raw.csv`` (row by row: a stopped sweep keeps its rows),
+``DIR/stress-flume.csv``,
 ``DIR/stress-flume.md`` and ``DIR/stress-flume.json``, and prints the markdown tables. The 15
 runs take about an hour one at a time on the 2-core project machine (two side by side gain
 little there).
@@ -310,6 +314,51 @@ def convergence_table(conv: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def read_rows(paths: list[Path]) -> list[dict[str, Any]]:
+    """The rows of raw CSVs, numbers parsed and the checks made again; later ids win."""
+    by_id: dict[str, dict[str, Any]] = {}
+    for path in paths:
+        with path.open() as f:
+            for r in csv.DictReader(f):
+                row: dict[str, Any] = {}
+                for k, v in r.items():
+                    if k in TEXT or k in ("id", "cause") or v == "":
+                        row[k] = v if v != "" else None
+                    elif v in ("True", "False"):
+                        row[k] = v == "True"
+                    else:
+                        try:
+                            row[k] = float(v)
+                        except ValueError:
+                            row[k] = v
+                row["nan"] = r.get("nan") == "True"
+                if row.get("outcome") == "ok":
+                    row["checks"] = checks(row)
+                by_id[r["id"]] = row
+    return list(by_id.values())
+
+
+def write_tables(rows: list[dict[str, Any]], out: Path, head: str, info: dict[str, Any]) -> None:
+    """The CSV, the markdown tables and the JSON of a sweep's rows, in the sweep's order."""
+    order = {s.id: i for i, s in enumerate(specs())}
+    rows = sorted((r for r in rows if r["id"] in order), key=lambda r: order[r["id"]])
+    finish(rows)
+    with (out / "stress-flume.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    conv = convergence(rows)
+    md = head + "\n\n" + markdown_table(rows, TABLE, TEXT, fmt)
+    if conv:
+        md += "\n\n" + convergence_table(conv)
+    (out / "stress-flume.md").write_text(md + "\n")
+    (out / "stress-flume.json").write_text(
+        json.dumps({"machine": info, "rows": rows, "convergence": conv}, indent=1, default=str)
+        + "\n"
+    )
+    print(md)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="/tmp/fricoll-stress-flume", type=Path)
@@ -317,17 +366,27 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="the base and h_g/32 only")
     ap.add_argument("--only", help="comma-separated run ids")
     ap.add_argument("--keep", action="store_true", help="keep the cases of finished runs")
+    ap.add_argument("--retable", type=Path, nargs="+", help="no runs: the tables of raw CSVs")
     a = ap.parse_args()
-    todo = specs()
-    if a.only:
-        ids = set(a.only.split(","))
-        todo = [s for s in todo if s.id in ids]
-    elif a.quick:
-        todo = [s for s in todo if s.quick]
-    a.out.mkdir(parents=True, exist_ok=True)
     from fricoll.base.jsonout import machine_info
 
     info = machine_info()
+    if a.retable:
+        a.out.mkdir(parents=True, exist_ok=True)
+        rows = read_rows(a.retable)
+        head = f"{len(rows)} runs from {', '.join(map(str, a.retable))}; tabled {info['date_utc']}"
+        write_tables(rows, a.out, head, info)
+        return 0
+    todo = specs()
+    if a.only:  # run in the order given; the tables in the sweep's order
+        by_id = {s.id: s for s in todo}
+        unknown = [i for i in a.only.split(",") if i not in by_id]
+        if unknown:
+            ap.error(f"--only: unknown run ids {unknown}; known: {list(by_id)}")
+        todo = [by_id[i] for i in a.only.split(",")]
+    elif a.quick:
+        todo = [s for s in todo if s.quick]
+    a.out.mkdir(parents=True, exist_ok=True)
     mark = busy_cpu()
     rows = run_rows(
         one,
@@ -340,27 +399,13 @@ def main() -> int:
             f"front {r.get('front_speed_m_s')} {r.get('cause', '')}"
         ),
     )
-    finish(rows)
-    with (a.out / "stress-flume.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, COLUMNS, extrasaction="ignore")
-        w.writeheader()
-        w.writerows(rows)
-    conv = convergence(rows)
     wall, busy = busy_since(mark)
     head = (
         f"{len(rows)} runs in {wall:.0f} s wall, {a.jobs} at a time, busy cores {busy:.2f}; "
         f"{info['cpu_model']}, {info['nproc']} cores, {info['os']}, Python {info['python']}, "
         f"{info['date_utc']}"
     )
-    md = head + "\n\n" + markdown_table(rows, TABLE, TEXT, fmt)
-    if conv:
-        md += "\n\n" + convergence_table(conv)
-    (a.out / "stress-flume.md").write_text(md + "\n")
-    (a.out / "stress-flume.json").write_text(
-        json.dumps({"machine": info, "rows": rows, "convergence": conv}, indent=1, default=str)
-        + "\n"
-    )
-    print(md)
+    write_tables(rows, a.out, head, info)
     return 0
 
 
