@@ -17,7 +17,8 @@ base:
   extrapolation over each series of three;
 * time step: ``[scenario] max_courant`` 0.25 and 0.9 (the base 0.5);
 * the pressure correctors (fricoll.foam.flume.CORRECTORS, monkeypatched) 8 and 16 (the base 4):
-  the collapse needed more where the capped viscosity's diffusion number is large;
+  the collapse needed more where the capped viscosity's diffusion number is large; and 8 on
+  the shipped mesh (``correctors-8-shipped-mesh``, against ``mesh-along-0.26``);
 * regularisation: ``[solver] regularization`` (the shear-rate floor, x sqrt(g/h_g)) 1e-5 and
   1e-2 (default 1e-4); ``[solver] viscosity_cap`` (x sqrt(g h_g^3)) 10 and 1000 (default 100);
   ``[scenario] pressure_floor`` 1e-3 and 1e-2 x rho' g h_g (default 0).
@@ -38,7 +39,7 @@ raw CSVs of earlier (or stopped) sweeps, later rows replacing earlier ids.
 
 Writes ``DIR/stress-flume.raw.csv`` (row by row: a stopped sweep keeps its rows),
 ``DIR/stress-flume.csv``,
-``DIR/stress-flume.md`` and ``DIR/stress-flume.json``, and prints the markdown tables. The 15
+``DIR/stress-flume.md`` and ``DIR/stress-flume.json``, and prints the markdown tables. The 16
 runs take about an hour one at a time on the 2-core project machine (two side by side gain
 little there).
 """
@@ -115,6 +116,9 @@ def specs() -> list[Spec]:
         s.append(Spec(f"max_courant-{co}", "max_courant", str(co), {"max_courant": co}))
     for n in (8, 16):
         s.append(Spec(f"correctors-{n}", "correctors", str(n), correctors=n))
+    shipped = base_mesh(along=10.0)
+    s.append(Spec("correctors-8-shipped-mesh", "correctors", "8, the shipped mesh", shipped,
+                  correctors=8))  # fmt: skip
     for reg in (1e-5, 1e-2):
         s.append(Spec(f"regularization-{reg:g}", "regularization", f"{reg:g}",
                       solver={"regularization": reg}))  # fmt: skip
