@@ -35,6 +35,7 @@ from fricoll.foam.flume import (
     graded_rows,
     initial_p_rgh,
     plan_flume,
+    pressure_correctors,
     thickness,
     wedge_top,
     write_flume_case,
@@ -190,6 +191,22 @@ def test_case_is_an_interfoam_case_with_gauges_and_the_same_cpp(tmp_path: Path) 
     assert code == coded_source().dictionary()  # one C++ text for every scene and solver
     meta = json.loads((case / "fricoll-case.json").read_text())
     assert meta["kind"] == "flume" and "theory_discharge_m2_s" not in meta
+
+
+def test_pressure_correctors_grow_as_the_square_of_the_bed_cells_refinement(
+    tmp_path: Path,
+) -> None:
+    # the shipped mesh (h_g/64, rounded by the loader to 0.026 m) keeps its 4 correctors; on
+    # h_g/128, where 4 let the released wedge blow up within 0.03 s, the case gets 16
+    s = load_scene(SCENE)
+    h = s.channel.depth
+    assert plan_flume(s).correctors == 4
+    assert [pressure_correctors(h / n, h) for n in (32, 64, 80, 128, 256)] == [4, 4, 8, 16, 64]
+    fine = parse_scene(_small(cell_height=h / 128), source="s.toml")
+    plan = plan_flume(fine)
+    assert plan.correctors == 16
+    values = (write_flume_case(fine, tmp_path / "f", plan) / "system" / "sceneValues").read_text()
+    assert "nCorrectors             16;" in values
 
 
 def test_gauge_depth_is_the_layer_on_the_bed_not_the_spray_above() -> None:

@@ -35,6 +35,7 @@ import numpy as np
 from fricoll.base.errors import FricollError, SolverError
 from fricoll.base.resources import foamcase_dir
 from fricoll.core import theory as th
+from fricoll.core.scenario_scene import FLUME_CELL_HEIGHT
 from fricoll.core.scene import Scene
 from fricoll.foam.case import (
     CodedSource,
@@ -76,8 +77,11 @@ FIRST_STEP = 1e-4
 AIR_VISCOSITY_FACTOR = 1.0e3
 #: the face weight min(1, alpha_f/s) of the granular stress (as the collapse)
 FRACTION_SATURATION = 0.2
-#: interFoam's pressure correctors
+#: interFoam's pressure correctors on bed cells REFERENCE_CELL_HEIGHT h_g high (the shipped
+#: mesh); finer bed cells get more (``pressure_correctors``)
 CORRECTORS = 4
+#: the bed cells' height, x h_g, that CORRECTORS are for (the loader's default cell_height)
+REFERENCE_CELL_HEIGHT = FLUME_CELL_HEIGHT
 SHEAR_RATE_STENCIL = "cell"
 #: the explicit transpose part of the stress is left out: in the dilute spray cells the capped
 #: Coulomb viscosity (rho nu_S with the mixture's rho, in a cell of air's density) made it an
@@ -125,6 +129,7 @@ class FlumePlan:
     viscosity_cap: float  #: [m^2/s]
     shear_rate_floor: float  #: [1/s]
     pressure_floor: float  #: [Pa]
+    correctors: int  #: interFoam's pressure correctors (``pressure_correctors``)
     gravity: float = 9.81
 
     @property
@@ -229,6 +234,20 @@ def graded_rows(fine: float, cell_height: float, height: float) -> tuple[np.ndar
     return rows, n_fine, float(r ** (n - 1)) if n > 1 else 1.0
 
 
+def pressure_correctors(cell_height: float, release_thickness: float) -> int:
+    """interFoam's pressure correctors for bed cells ``cell_height`` [m] high under a release
+    ``release_thickness`` [m] thick: CORRECTORS x r^2 rounded to a whole number (at least 1),
+    r = REFERENCE_CELL_HEIGHT h_g / cell_height.
+
+    The granular viscosity's diffusion number nu dt/dy^2 grows as the square of the bed cells'
+    refinement, and the p-U coupling within a time step with it (as the collapse's, docs/model.md
+    section 13): on h_g/128 the shipped 4 correctors let the released wedge blow up within
+    0.03 s, and 16 held it (docs/stability.md). Rounded to the nearest multiple, not up: the
+    loader's default cell_height is itself rounded (0.026 m for h_g/64 = 0.02605 m)."""
+    r2 = (REFERENCE_CELL_HEIGHT * release_thickness / cell_height) ** 2
+    return CORRECTORS * max(1, math.floor(r2 + 0.5))
+
+
 def plan_flume(scene: Scene) -> FlumePlan:
     """The flume of ``scene`` (defaults from the loader and the module)."""
     sc, ch = scene.scenario, scene.channel
@@ -266,6 +285,7 @@ def plan_flume(scene: Scene) -> FlumePlan:
         viscosity_cap=scene.solver.viscosity_cap * math.sqrt(g * h_g**3),
         shear_rate_floor=scene.solver.regularization * math.sqrt(g / h_g),
         pressure_floor=sc.pressure_floor if sc.pressure_floor is not None else 0.0,
+        correctors=pressure_correctors(sc.cell_height, h_g),
         gravity=g,
     )
 
@@ -369,7 +389,7 @@ def flume_values(scene: Scene, plan: FlumePlan) -> dict[str, str]:
     out["closure"] = CLOSURE_WORDS[mod.closure]
     out["shearRateStencil"] = SHEAR_RATE_STENCIL
     out["transposeTerm"] = "yes" if TRANSPOSE_TERM else "no"
-    out["nCorrectors"] = str(CORRECTORS)
+    out["nCorrectors"] = str(plan.correctors)
     return out
 
 
@@ -676,7 +696,7 @@ def evaluate_flume(
         "viscosity_cap_m2_s": plan.viscosity_cap,
         "shear_rate_floor_1_s": plan.shear_rate_floor,
         "pressure_floor_Pa": plan.pressure_floor,
-        "pressure_correctors": CORRECTORS,
+        "pressure_correctors": plan.correctors,
     }
     x_front = plan.polyline_distance(s_front)
     front = {"t_s": times, "x_front_m": np.asarray(x_front, dtype=float)}
