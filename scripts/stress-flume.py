@@ -11,10 +11,11 @@ surge's body is 6 to 11 cm deep at the gauges, so the cells normal to the bed ar
 resolution; the coarser cells along the bed halve the cost. Axes, one at a time around the
 base:
 
-* mesh (``mesh-*``): ``[scenario] cell_height`` h_g/32 and h_g/128 at the base's cell_size
-  (0.52 m), and ``cell_size`` 1.04 m and 0.26 m (the shipped mesh) at the base's cell_height:
-  the front speed and the runout against each direction's cell size, with Richardson's
-  extrapolation over each series of three;
+* mesh (``mesh-*``): ``[scenario] cell_height`` h_g/32 and h_g/128 (16 pressure correctors
+  by fricoll.foam.flume.pressure_correctors) at the base's cell_size (0.52 m), and
+  ``cell_size`` 1.04 m and 0.26 m (the shipped mesh) at the base's cell_height: the front
+  speed and the runout against each direction's cell size, with Richardson's extrapolation
+  over each series of three;
 * time step: ``[scenario] max_courant`` 0.25 and 0.9 (the base 0.5);
 * the pressure correctors (fricoll.foam.flume.CORRECTORS, monkeypatched) 8 and 16 (the base 4):
   the collapse needed more where the capped viscosity's diffusion number is large; and 8 on
@@ -38,10 +39,9 @@ and of the runout on the pad from the base. ``busy``: the machine's busy cores d
 raw CSVs of earlier (or stopped) sweeps, later rows replacing earlier ids.
 
 Writes ``DIR/stress-flume.raw.csv`` (row by row: a stopped sweep keeps its rows),
-``DIR/stress-flume.csv``,
-``DIR/stress-flume.md`` and ``DIR/stress-flume.json``, and prints the markdown tables. The 16
-runs take about an hour one at a time on the 2-core project machine (two side by side gain
-little there).
+``DIR/stress-flume.csv``, ``DIR/stress-flume.md`` and ``DIR/stress-flume.json``, and prints the
+markdown tables. A run on the base mesh takes 4.5 to 6 min of interFoam on the 2-core project
+machine, alone (docs/stability.md has each run's time); two side by side gain little there.
 """
 
 from __future__ import annotations
