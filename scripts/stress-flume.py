@@ -75,6 +75,9 @@ CELL_HEIGHT = H_G / 64  #: [m], the shipped bed cells' height (the scene's defau
 BASE_ALONG = 20.0  #: the base's cell_size / cell_height (the shipped mesh: 10)
 NAN = re.compile(r"\bnan\b", re.IGNORECASE)
 TIMEOUT_S = 3600.0
+#: the smallest observed order a series is extrapolated at (below it, the differences barely
+#: shrink and Richardson's correction d/(2^p - 1) is larger than the differences measured)
+MIN_ORDER = 0.5
 
 COLUMNS = (
     "id", "varied", "value", "cells", "cell_size_m", "cell_height_m", "max_courant_set",
@@ -312,7 +315,9 @@ def convergence_table(conv: list[dict[str, Any]]) -> str:
         for key in ("front_speed_m_s", "runout_m", "speed_66_90_m_s", "peak_66_m"):
             q = e[key]
             cells = [f"{x:.3f}" for x in q["values"]]
-            ext = "—" if math.isnan(q["extrapolated"]) else f"{q['extrapolated']:.3f}"
+            # an order below MIN_ORDER is not the asymptotic range: no extrapolation
+            asymptotic = not math.isnan(q["order"]) and q["order"] >= MIN_ORDER
+            ext = f"{q['extrapolated']:.3f}" if asymptotic else "—"
             order = "—" if math.isnan(q["order"]) else f"{q['order']:.2f}"
             lines.append(f"| {e['series']} | {key} | {' | '.join(cells)} | {ext} | {order} |")
     return "\n".join(lines)
