@@ -114,7 +114,8 @@ def specs() -> list[Spec]:
         s.append(Spec(f"mesh-height-hg{n}", "cell_height", f"h_g/{n}", mesh, quick=n == 32))
     for along in (40.0, 10.0):
         mesh = base_mesh(along=along)
-        s.append(Spec(f"mesh-along-{mesh['cell_size']:.2f}", "cell_size", f"{along:g} x", mesh))
+        size = f"{mesh['cell_size']:.2f}"
+        s.append(Spec(f"mesh-along-{size}", "cell_size", f"{size} m", mesh))
     for co in (0.25, 0.9):
         s.append(Spec(f"max_courant-{co}", "max_courant", str(co), {"max_courant": co}))
     for n in (8, 16):
@@ -276,7 +277,7 @@ def fmt(v: Any, key: str) -> str:
     if isinstance(v, bool):
         return "yes" if v else "no"
     if isinstance(v, float):
-        if key in ("wall_s", "solver_wall_time_s", "time_steps", "pressure_floor_Pa"):
+        if key in ("wall_s", "solver_wall_time_s", "time_steps", "pressure_floor_Pa", "cells"):
             return f"{v:.0f}"
         if key in ("busy", "max_courant", "runout_m", "d_runout"):
             return f"{v:+.2f}" if key == "d_runout" else f"{v:.2f}"
