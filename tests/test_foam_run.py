@@ -182,18 +182,38 @@ def test_vtk_on_request(foam: FoamEnvironment, tmp_path: Path) -> None:
     assert "vtk_file" not in plain and not (tmp_path / "plain" / "case" / "VTK").exists()
 
 
-def test_ctrl_c_stops_and_keeps_the_case(foam: FoamEnvironment, tmp_path: Path) -> None:
-    import signal
-    import time
-
-    # picard with strong under-relaxation just above theta1 on 2000 cells: far from converging
-    # within the few seconds before the interrupt
+def _slow_scene(tmp_path: Path) -> Path:
+    """Picard with strong under-relaxation just above theta1 on 2000 cells: far from
+    converging within the few seconds before a test stops it."""
     slow = tmp_path / "slow.toml"
     slow.write_text(
         (SCENES / "glass-beads-water.toml").read_text().replace("slope = 25.0", "slope = 15.6")
         + '\n[mesh]\ncells = 2000\n\n[solver]\nlinearization = "picard"\nrelaxation = 0.3\n'
         "max_iterations = 1000000\n"
     )
+    return slow
+
+
+def _kept_case(out: Path, err: str) -> Path:
+    """The stopped run's case: the path the error names, else the one case kept under out/."""
+    kept = re.search(r"case kept at: (\S+)", err)
+    if kept:
+        case = Path(kept.group(1))
+    else:
+        logs = sorted(out.rglob("log.simpleFoam"))
+        assert len(logs) == 1, f"expected one kept case under {out}, found {logs}"
+        case = logs[0].parent
+    assert (case / "log.simpleFoam").is_file() and "Time =" in (case / "log.simpleFoam").read_text()
+    assert (case / "system" / "fvOptions").is_file() and (case / "scene.toml").is_file()
+    assert not (out / "summary.json").exists()
+    return case
+
+
+def test_ctrl_c_stops_and_keeps_the_case(foam: FoamEnvironment, tmp_path: Path) -> None:
+    import signal
+    import time
+
+    slow = _slow_scene(tmp_path)
     exe = Path(sys.executable).with_name("fricoll")
     out = tmp_path / "slow"
     proc = subprocess.Popen(
@@ -210,17 +230,33 @@ def test_ctrl_c_stops_and_keeps_the_case(foam: FoamEnvironment, tmp_path: Path) 
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "interrupted" in err
-    # the interrupted run's case: the path the CLI names, else the one case kept under out/
-    kept = re.search(r"case kept at: (\S+)", err)
-    if kept:
-        case = Path(kept.group(1))
-    else:
-        logs = sorted(out.rglob("log.simpleFoam"))
-        assert len(logs) == 1, f"expected one kept case under {out}, found {logs}"
-        case = logs[0].parent
-    assert (case / "log.simpleFoam").is_file() and "Time =" in (case / "log.simpleFoam").read_text()
-    assert (case / "system" / "fvOptions").is_file() and (case / "scene.toml").is_file()
-    assert not (out / "summary.json").exists()
+    _kept_case(out, err)
+
+
+def test_sigterm_stops_a_scripts_run_and_keeps_the_case(
+    foam: FoamEnvironment, tmp_path: Path
+) -> None:
+    # fricoll.run from a script that handles no signal: SIGTERM (a batch system's stop, a
+    # pool's kill) stops it like Ctrl-C instead of ending the process with its case unkept
+    import signal
+    import time
+
+    slow, out = _slow_scene(tmp_path), tmp_path / "slow"
+    script = tmp_path / "run.py"
+    script.write_text(
+        "from fricoll.api import run\n"
+        f"run({str(slow)!r}, {str(out)!r}, progress=False, plot=False)\n"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    time.sleep(5.0)
+    assert proc.poll() is None, "the slow run ended before SIGTERM"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0 and "Interrupted: stopped by signal 15" in err
+    case = _kept_case(out, err)
+    assert case.parent.parent.name == "failed"  # out/failed/<stamp>/case
 
 
 def test_a_solver_error_shows_the_command_without_openfoams_environment(tmp_path: Path) -> None:

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from fricoll.base import stop_signals
 from fricoll.base.errors import SolverError
 from fricoll.base.jsonout import json_safe
 from fricoll.base.results_dir import ResultsDir, results_owner
@@ -202,7 +203,8 @@ def run(
     out_path = Path(out) if out is not None else Path("fricoll-out") / sc.name
     env = env or find_openfoam()
     env.clean_stale_work()
-    with ResultsDir(out_path, results_owner(owner)) as results:
+    # SIGTERM/SIGHUP stop a script's run like Ctrl-C (the case kept), where nobody handles them
+    with stop_signals.while_running(), ResultsDir(out_path, results_owner(owner)) as results:
         work = env.new_work_case(sc.name)
         in_place = work is None
         case = results.attempt / "case" if in_place else work

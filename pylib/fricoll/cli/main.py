@@ -18,10 +18,10 @@ import signal
 import sys
 import traceback
 from pathlib import Path
-from types import FrameType
 from typing import Any
 
 from fricoll import __version__
+from fricoll.base import stop_signals
 from fricoll.base.errors import FricollError, Interrupted, SceneError
 from fricoll.base.jsonout import json_safe
 from fricoll.core.scene import Scene, default_scene
@@ -109,7 +109,7 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
 
 EXIT_INTERNAL = 70  #: EX_SOFTWARE (sysexits.h): a bug in fricoll, not in the input
 EXIT_BROKEN_PIPE = 128 + signal.SIGPIPE  #: 141, as a shell reports a process killed by SIGPIPE
-HANDLED_SIGNALS = (signal.SIGTERM, signal.SIGHUP)  #: handled like Ctrl-C (SIGINT)
+HANDLED_SIGNALS = stop_signals.HANDLED_SIGNALS  #: handled like Ctrl-C (SIGINT)
 
 
 def _say(text: str) -> None:
@@ -118,27 +118,13 @@ def _say(text: str) -> None:
         print(text, file=sys.stderr, flush=True)
 
 
-def _raise_interrupted(signum: int, frame: FrameType | None) -> None:
-    # once per main(): later signals while the cleanup of the first runs are ignored, so that
-    # cleanup (keeping the case and its log) is not itself interrupted
-    for sig in HANDLED_SIGNALS:
-        signal.signal(sig, signal.SIG_IGN)
-    raise Interrupted(signum)
-
-
 def _install_signal_handlers() -> dict[int, Any]:
     """SIGTERM and SIGHUP raise Interrupted; returns the previous handlers to restore."""
-    previous: dict[int, Any] = {}
-    for sig in HANDLED_SIGNALS:
-        with contextlib.suppress(ValueError, OSError):  # not the main thread: leave them
-            previous[sig] = signal.signal(sig, _raise_interrupted)
-    return previous
+    return stop_signals.install()
 
 
 def _restore_signal_handlers(previous: dict[int, Any]) -> None:
-    for sig, handler in previous.items():
-        with contextlib.suppress(ValueError, OSError):
-            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+    stop_signals.restore(previous)
 
 
 def _silence_stdout() -> None:
