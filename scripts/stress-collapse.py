@@ -48,6 +48,7 @@ from pathlib import Path
 from typing import Any
 
 from study_rows import (  # scripts/study_rows.py, beside this file
+    attempt,
     busy_cpu,
     busy_since,
     markdown_table,
@@ -218,8 +219,6 @@ def one(args: tuple[Spec, Path, bool]) -> dict[str, Any]:
     import shutil
 
     import fricoll.foam.collapse as collapse
-    from fricoll.api import run
-    from fricoll.base.errors import FricollError, SolverError
 
     data = scene_data(spec)
     row: dict[str, Any] = {
@@ -239,18 +238,13 @@ def one(args: tuple[Spec, Path, bool]) -> dict[str, Any]:
     if spec.air_factor is not None:
         collapse.AIR_VISCOSITY_FACTOR = spec.air_factor
     run_dir = out / "runs" / spec.id
-    shutil.rmtree(run_dir, ignore_errors=True)
     mark = busy_cpu()
     try:
-        res = run(data, run_dir, plot=False, progress=False, timeout_s=TIMEOUT_S)
-    except SolverError as exc:
-        row.update(outcome="failed", cause=exc.cause.splitlines()[0][:200], checks="-")
-        row.update(log_facts(exc.log) if exc.log else {})
-    except FricollError as exc:
-        cause = f"{type(exc).__name__}: {exc}".replace("\n", " ")[:200]
-        row.update(outcome="failed", cause=cause, checks="-")
-        row.update(log_facts(run_dir / "case" / "log.interFoam"))
-    else:
+        res, failure = attempt(data, run_dir, TIMEOUT_S, log_facts)
+        row.update(failure)
+    finally:
+        collapse.MAX_DELTA_T_TIMES, collapse.AIR_VISCOSITY_FACTOR = saved
+    if res is not None:
         s = res.summary
         row.update({k: s[k] for k in COLUMNS if k in s})
         row.update(outcome="ok", cause="", cells=s["cells"])
@@ -260,8 +254,6 @@ def one(args: tuple[Spec, Path, bool]) -> dict[str, Any]:
         row["front_1d_lin_rel"] = grain_front(run_dir)
         if not keep:
             shutil.rmtree(res.case, ignore_errors=True)
-    finally:
-        collapse.MAX_DELTA_T_TIMES, collapse.AIR_VISCOSITY_FACTOR = saved
     row["wall_s"], row["busy"] = busy_since(mark)
     sc = data["scenario"]
     row["pressure_floor_Pa"] = sc.get("pressure_floor", 0.0)

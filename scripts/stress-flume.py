@@ -59,6 +59,7 @@ from pathlib import Path
 from typing import Any
 
 from study_rows import (  # beside this file
+    attempt,
     busy_cpu,
     busy_since,
     markdown_table,
@@ -190,8 +191,6 @@ def checks(row: dict[str, Any]) -> str:
 def one(args: tuple[Spec, Path, bool]) -> dict[str, Any]:
     spec, out, keep = args
     import fricoll.foam.flume as flume
-    from fricoll.api import run
-    from fricoll.base.errors import FricollError, SolverError
 
     data = scene_data(spec)
     sc, solver = data["scenario"], data.get("solver", {})
@@ -211,18 +210,13 @@ def one(args: tuple[Spec, Path, bool]) -> dict[str, Any]:
     if spec.correctors is not None:
         flume.CORRECTORS = spec.correctors
     run_dir = out / "runs" / spec.id
-    shutil.rmtree(run_dir, ignore_errors=True)
     mark = busy_cpu()
     try:
-        res = run(data, run_dir, plot=False, progress=False, timeout_s=TIMEOUT_S)
-    except SolverError as exc:
-        row.update(outcome="failed", cause=exc.cause.splitlines()[0][:200], checks="-")
-        row.update(log_facts(exc.log) if exc.log else {})
-    except FricollError as exc:
-        cause = f"{type(exc).__name__}: {exc}".replace("\n", " ")[:200]
-        row.update(outcome="failed", cause=cause, checks="-")
-        row.update(log_facts(run_dir / "case" / "log.interFoam"))
-    else:
+        res, failure = attempt(data, run_dir, TIMEOUT_S, log_facts)
+        row.update(failure)
+    finally:
+        flume.CORRECTORS = saved
+    if res is not None:
         s = res.summary
         row.update({k: s[k] for k in COLUMNS if k in s})
         for g, t, peak in zip(s["gauges_m"], s["front_arrival_s"], s["peak_depth_m"], strict=True):
@@ -234,8 +228,6 @@ def one(args: tuple[Spec, Path, bool]) -> dict[str, Any]:
         row["checks"] = checks(row)
         if not keep:
             shutil.rmtree(res.case, ignore_errors=True)
-    finally:
-        flume.CORRECTORS = saved
     row["wall_s"], row["busy"] = busy_since(mark)
     return row
 

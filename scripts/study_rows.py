@@ -6,6 +6,8 @@ keeps its finished rows), printing ``describe(row)``; returns the rows in ``todo
 ``markdown_table(rows, columns, text, fmt)``: the rows as a markdown table.
 ``busy_cpu()`` and ``busy_since(mark)``: the machine's busy cores over a span (/proc/stat).
 ``richardson(coarse, mid, fine, ratio)``: the observed order and the extrapolated value.
+``attempt(data, run_dir, timeout_s, log_facts)``: one fricoll run of a stress sweep, its
+failure a row's entries.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import shutil
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -91,3 +94,28 @@ def richardson(
         return None
     p = math.log(d1 / d2) / math.log(ratio)
     return p, fine + d2 / (ratio**p - 1.0)
+
+
+def attempt(
+    data: dict[str, Any],
+    run_dir: Path,
+    timeout_s: float,
+    log_facts: Callable[[Path], Row],
+) -> tuple[Any, Row]:
+    """``fricoll.run(data, run_dir)`` without pictures, ``run_dir`` emptied first: (its
+    result, {}) or, when it fails, (None, the row's ``outcome``, ``cause``, ``checks`` and
+    what ``log_facts`` reads of the kept log)."""
+    from fricoll.api import run
+    from fricoll.base.errors import FricollError, SolverError
+
+    shutil.rmtree(run_dir, ignore_errors=True)
+    try:
+        return run(data, run_dir, plot=False, progress=False, timeout_s=timeout_s), {}
+    except SolverError as exc:
+        facts = log_facts(exc.log) if exc.log else {}
+        return None, {"outcome": "failed", "cause": exc.cause.splitlines()[0][:200], "checks": "-",
+                      **facts}  # fmt: skip
+    except FricollError as exc:
+        cause = f"{type(exc).__name__}: {exc}".replace("\n", " ")[:200]
+        facts = log_facts(run_dir / "case" / "log.interFoam")
+        return None, {"outcome": "failed", "cause": cause, "checks": "-", **facts}
