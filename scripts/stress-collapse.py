@@ -48,6 +48,7 @@ from pathlib import Path
 from typing import Any
 
 from study_rows import (  # scripts/study_rows.py, beside this file
+    CellFormat,
     attempt,
     busy_cpu,
     busy_since,
@@ -261,26 +262,14 @@ def one(args: tuple[Spec, Path, bool]) -> dict[str, Any]:
     return row
 
 
-def fmt(v: Any, key: str) -> str:
-    if v is None or v == "" or (isinstance(v, float) and math.isnan(v)):
-        return "—"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, float):
-        if key in ("wall_s", "solver_wall_time_s", "time_steps"):
-            return f"{v:.0f}"
-        if key in ("busy", "runout_over_law"):
-            return f"{v:.2f}"
-        if key in ("runout_rel", "front_1d_lin_rel", "final_height_rel"):
-            return f"{v:.3f}"
-        if key == "d_runout":
-            return f"{v:+.3f}"
-        if key == "alpha_max" and v > 1:
-            return f"1 + {v - 1:.1e}"
-        if key in ("mass_rel_error", "alpha_min", "trapped_air_rel"):
-            return f"{v:.1e}"
-        return f"{v:.3g}"
-    return str(v)
+#: how the tables write each float column (study_rows.cell; others .3g)
+FORMATS: dict[str, CellFormat] = {
+    **dict.fromkeys(("wall_s", "solver_wall_time_s", "time_steps"), ".0f"),
+    **dict.fromkeys(("busy", "runout_over_law"), ".2f"),
+    **dict.fromkeys(("runout_rel", "front_1d_lin_rel", "final_height_rel"), ".3f"),
+    "d_runout": "+.3f",
+    **dict.fromkeys(("mass_rel_error", "alpha_min", "trapped_air_rel"), ".1e"),
+}
 
 
 TABLE = (
@@ -296,7 +285,7 @@ TEXT = ("closure", "varied", "value", "nan", "outcome", "checks")
 
 
 def table(rows: list[dict[str, Any]]) -> str:
-    return markdown_table(rows, TABLE, TEXT, fmt)
+    return markdown_table(rows, TABLE, TEXT, FORMATS)
 
 
 def finish(rows: list[dict[str, Any]]) -> None:

@@ -59,6 +59,7 @@ from pathlib import Path
 from typing import Any
 
 from study_rows import (  # beside this file
+    CellFormat,
     attempt,
     busy_cpu,
     busy_since,
@@ -263,28 +264,27 @@ def convergence(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def fmt(v: Any, key: str) -> str:
-    if v is None or v == "" or (isinstance(v, float) and math.isnan(v)):
-        return "—"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, float):
-        if key in ("wall_s", "solver_wall_time_s", "time_steps", "pressure_floor_Pa", "cells"):
-            return f"{v:.0f}"
-        if key in ("busy", "max_courant", "runout_m", "d_runout"):
-            return f"{v:+.2f}" if key == "d_runout" else f"{v:.2f}"
-        if key in ("front_speed_m_s", "speed_32_66_m_s", "speed_66_90_m_s"):
-            return f"{v:.2f}"
-        if key == "d_speed":
-            return f"{100 * v:+.1f} %"
-        if key in ("peak_32_m", "peak_66_m", "peak_90_m", "cell_size_m", "cell_height_m"):
-            return f"{v:.3f}"
-        if key == "alpha_max" and v > 1:
-            return f"1 + {v - 1:.1e}"
-        if key in ("mass_rel_error", "alpha_min", "outflow_outlet_rel"):
-            return f"{v:.1e}"
-        return f"{v:.3g}"
-    return str(v)
+#: how the tables write each float column (study_rows.cell; others .3g)
+FORMATS: dict[str, CellFormat] = {
+    **dict.fromkeys(
+        ("wall_s", "solver_wall_time_s", "time_steps", "pressure_floor_Pa", "cells"), ".0f"
+    ),
+    **dict.fromkeys(
+        (
+            "busy",
+            "max_courant",
+            "runout_m",
+            "front_speed_m_s",
+            "speed_32_66_m_s",
+            "speed_66_90_m_s",
+        ),
+        ".2f",
+    ),
+    "d_runout": "+.2f",
+    "d_speed": lambda v: f"{100 * v:+.1f} %",
+    **dict.fromkeys(("peak_32_m", "peak_66_m", "peak_90_m", "cell_size_m", "cell_height_m"), ".3f"),
+    **dict.fromkeys(("mass_rel_error", "alpha_min", "outflow_outlet_rel"), ".1e"),
+}
 
 
 TABLE = (
@@ -350,7 +350,7 @@ def write_tables(rows: list[dict[str, Any]], out: Path, head: str, info: dict[st
         w.writeheader()
         w.writerows(rows)
     conv = convergence(rows)
-    md = head + "\n\n" + markdown_table(rows, TABLE, TEXT, fmt)
+    md = head + "\n\n" + markdown_table(rows, TABLE, TEXT, FORMATS)
     if conv:
         md += "\n\n" + convergence_table(conv)
     (out / "stress-flume.md").write_text(md + "\n")

@@ -54,7 +54,7 @@ from fricoll.base.errors import FricollError, SolverError
 from fricoll.base.jsonout import machine_info
 from fricoll.core.reference import reference
 from fricoll.core.scene import Scene, parse_scene
-from study_rows import markdown_table  # scripts/study_rows.py, beside this file
+from study_rows import CellFormat, markdown_table  # scripts/study_rows.py, beside this file
 
 ROOT = Path(__file__).resolve().parent.parent
 CPU_TICK = os.sysconf("SC_CLK_TCK")
@@ -278,22 +278,13 @@ def run_one(spec: Spec, out: Path, keep: bool) -> dict[str, Any]:
     return row
 
 
-def fmt(v: Any, key: str) -> str:
-    if v is None or v == "":
-        return "—"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, float):
-        if key in ("wall_s", "solver_wall_s"):
-            return f"{v:.1f}"
-        if key == "busy":
-            return f"{v:.2f}"
-        if key in ("discharge_rel_error", "profile_max_rel_error_interior"):
-            return f"{100 * v:+.3f} %" if key == "discharge_rel_error" else f"{100 * v:.3f} %"
-        if key == "alpha_max" and v > 1:
-            return f"1 + {v - 1:.2g}"
-        return f"{v:.3g}"
-    return str(v)
+#: how the tables write each float column (study_rows.cell; others .3g)
+FORMATS: dict[str, CellFormat] = {
+    **dict.fromkeys(("wall_s", "solver_wall_s"), ".1f"),
+    "busy": ".2f",
+    "discharge_rel_error": lambda v: f"{100 * v:+.3f} %",
+    "profile_max_rel_error_interior": lambda v: f"{100 * v:.3f} %",
+}
 
 
 TABLE = (
@@ -321,7 +312,7 @@ TEXT = ("closure", "varied", "value", "nan", "outcome", "checks")
 
 
 def table(rows: list[dict[str, Any]]) -> str:
-    return markdown_table(rows, TABLE, TEXT, fmt)
+    return markdown_table(rows, TABLE, TEXT, FORMATS)
 
 
 def main() -> None:

@@ -17,7 +17,7 @@ import math
 import os
 import shutil
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -46,22 +46,42 @@ def run_rows(
     return rows
 
 
+#: how a float cell is written: a format spec (``".2f"``) or a function of the value
+CellFormat = str | Callable[[float], str]
+
+
+def cell(v: Any, key: str, formats: Mapping[str, CellFormat]) -> str:
+    """One table cell: "—" for a missing value or NaN, yes/no for a bool, a float by
+    ``formats[key]`` (``.3g`` for keys not in it; ``alpha_max`` above 1 as ``1 + 3.7e-04``),
+    anything else as text."""
+    if v is None or v == "" or (isinstance(v, float) and math.isnan(v)):
+        return "—"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        if key == "alpha_max" and v > 1:
+            return f"1 + {v - 1:.1e}"
+        f = formats.get(key, ".3g")
+        return f(v) if callable(f) else format(v, f)
+    return str(v)
+
+
 def markdown_table(
     rows: Sequence[Row],
     columns: Sequence[tuple[str, str]],
     text: Sequence[str],
-    fmt: Callable[[Any, str], str],
+    formats: Mapping[str, CellFormat],
 ) -> str:
     """``rows`` as a markdown table: ``columns`` are (key, heading) pairs, the keys in ``text``
-    left-aligned, every cell ``fmt(value, key)``; a row whose ``outcome`` is ``failed`` shows
-    its ``cause`` in the outcome column."""
+    left-aligned, every cell ``cell(value, key, formats)``; a row whose ``outcome`` is
+    ``failed`` shows its ``cause`` in the outcome column."""
     keys = [k for k, _ in columns]
     lines = [
         "| " + " | ".join(h for _, h in columns) + " |",
         "|" + "|".join("---" if k in text else "---:" for k in keys) + "|",
     ]
     for r in rows:
-        cells = [fmt(r.get(k), k) for k in keys]
+        cells = [cell(r.get(k), k, formats) for k in keys]
         if r.get("outcome") == "failed" and "outcome" in keys:
             cells[keys.index("outcome")] = f"failed: {r.get('cause', '')}"
         lines.append("| " + " | ".join(cells) + " |")

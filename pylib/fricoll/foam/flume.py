@@ -77,11 +77,9 @@ FIRST_STEP = 1e-4
 AIR_VISCOSITY_FACTOR = 1.0e3
 #: the face weight min(1, alpha_f/s) of the granular stress (as the collapse)
 FRACTION_SATURATION = 0.2
-#: interFoam's pressure correctors on bed cells REFERENCE_CELL_HEIGHT h_g high (the shipped
-#: mesh); finer bed cells get more (``pressure_correctors``)
+#: interFoam's pressure correctors on bed cells FLUME_CELL_HEIGHT h_g high (the loader's
+#: default cell_height: the shipped mesh); finer bed cells get more (``pressure_correctors``)
 CORRECTORS = 4
-#: the bed cells' height, x h_g, that CORRECTORS are for (the loader's default cell_height)
-REFERENCE_CELL_HEIGHT = FLUME_CELL_HEIGHT
 SHEAR_RATE_STENCIL = "cell"
 #: the explicit transpose part of the stress is left out: in the dilute spray cells the capped
 #: Coulomb viscosity (rho nu_S with the mixture's rho, in a cell of air's density) made it an
@@ -237,14 +235,14 @@ def graded_rows(fine: float, cell_height: float, height: float) -> tuple[np.ndar
 def pressure_correctors(cell_height: float, release_thickness: float) -> int:
     """interFoam's pressure correctors for bed cells ``cell_height`` [m] high under a release
     ``release_thickness`` [m] thick: CORRECTORS x r^2 rounded to a whole number (at least 1),
-    r = REFERENCE_CELL_HEIGHT h_g / cell_height.
+    r = FLUME_CELL_HEIGHT h_g / cell_height.
 
     The granular viscosity's diffusion number nu dt/dy^2 grows as the square of the bed cells'
     refinement, and the p-U coupling within a time step with it (as the collapse's, docs/model.md
     section 13): on h_g/128 the shipped 4 correctors let the released wedge blow up within
     0.03 s, and 16 held it (docs/stability.md). Rounded to the nearest multiple, not up: the
     loader's default cell_height is itself rounded (0.026 m for h_g/64 = 0.02605 m)."""
-    r2 = (REFERENCE_CELL_HEIGHT * release_thickness / cell_height) ** 2
+    r2 = (FLUME_CELL_HEIGHT * release_thickness / cell_height) ** 2
     return CORRECTORS * max(1, math.floor(r2 + 0.5))
 
 
