@@ -11,15 +11,18 @@ surge's body is 6 to 11 cm deep at the gauges, so the cells normal to the bed ar
 resolution; the coarser cells along the bed halve the cost. Axes, one at a time around the
 base:
 
-* mesh (``mesh-*``): ``[scenario] cell_height`` h_g/32 and h_g/128 (16 pressure correctors
-  by fricoll.foam.flume.pressure_correctors) at the base's cell_size (0.52 m), and
-  ``cell_size`` 1.04 m and 0.26 m (the shipped mesh) at the base's cell_height: the front
-  speed and the runout against each direction's cell size, with Richardson's extrapolation
-  over each series of three;
-* time step: ``[scenario] max_courant`` 0.25 and 0.9 (the base 0.5);
-* the pressure correctors (fricoll.foam.flume.CORRECTORS, monkeypatched) 8 and 16 (the base 4):
-  the collapse needed more where the capped viscosity's diffusion number is large; and 8 on
-  the shipped mesh (``correctors-8-shipped-mesh``, against ``mesh-along-0.26``);
+* mesh (``mesh-*``): ``[scenario] cell_height`` h_g/32 and h_g/128 at the base's cell_size
+  (0.52 m), and ``cell_size`` 1.04 m and 0.26 m (the shipped mesh) at the base's
+  cell_height: the front speed and the runout against each direction's cell size, with
+  Richardson's extrapolation over each series of three. Every run takes the pressure
+  correctors of fricoll.foam.flume.pressure_correctors (16 on the base, 4 on h_g/32, 68 on
+  h_g/128, 24 on 1.04 m, 8 on 0.26 m); h_g/128 is not in the default sweep (``--only``: at
+  68 correctors some 3 s per step);
+* time step: ``[scenario] max_courant`` 0.25 and 0.9 (the base 0.5; the rule gives them 8 and
+  24 correctors);
+* the pressure correctors: half and twice the rule's (fricoll.foam.flume.CORRECTORS,
+  monkeypatched, 2 and 8 for its 4): 8 and 32 on the base, and twice (16) on the shipped mesh
+  (``correctors-double-shipped-mesh``, against ``mesh-along-0.26``);
 * regularisation: ``[solver] regularization`` (the shear-rate floor, x sqrt(g/h_g)) 1e-5 and
   1e-2 (default 1e-4); ``[solver] viscosity_cap`` (x sqrt(g h_g^3)) 10 and 1000 (default 100);
   ``[scenario] pressure_floor`` 1e-3 and 1e-2 x rho' g h_g (default 0).
@@ -100,9 +103,10 @@ class Spec:
     value: str
     scenario: dict[str, Any] = field(default_factory=dict)  #: [scenario] keys over the base's
     solver: dict[str, Any] = field(default_factory=dict)  #: [solver] keys
-    correctors: int | None = None  #: fricoll.foam.flume.CORRECTORS, None: the module's
+    correctors: int | None = None  #: fricoll.foam.flume.CORRECTORS (the rule's 4), None: 4
     floor_ratio: float | None = None  #: pressure_floor / (rho' g h_g)
     quick: bool = False
+    heavy: bool = False  #: left out of the default sweep (``--only`` runs it)
 
 
 def base_mesh(cell_height: float = CELL_HEIGHT, along: float = BASE_ALONG) -> dict[str, float]:
@@ -113,18 +117,18 @@ def specs() -> list[Spec]:
     s = [Spec("default", "default", "base", quick=True)]
     for n in (32, 128):
         mesh = base_mesh(H_G / n)
-        s.append(Spec(f"mesh-height-hg{n}", "cell_height", f"h_g/{n}", mesh, quick=n == 32))
+        s.append(Spec(f"mesh-height-hg{n}", "cell_height", f"h_g/{n}", mesh, quick=n == 32,
+                      heavy=n == 128))  # fmt: skip
     for along in (40.0, 10.0):
         mesh = base_mesh(along=along)
         size = f"{mesh['cell_size']:.2f}"
         s.append(Spec(f"mesh-along-{size}", "cell_size", f"{size} m", mesh))
     for co in (0.25, 0.9):
         s.append(Spec(f"max_courant-{co}", "max_courant", str(co), {"max_courant": co}))
-    for n in (8, 16):
-        s.append(Spec(f"correctors-{n}", "correctors", str(n), correctors=n))
-    shipped = base_mesh(along=10.0)
-    s.append(Spec("correctors-8-shipped-mesh", "correctors", "8, the shipped mesh", shipped,
-                  correctors=8))  # fmt: skip
+    for name, per in (("half", 2), ("double", 8)):
+        s.append(Spec(f"correctors-{name}", "correctors", f"{name} the rule's", correctors=per))
+    s.append(Spec("correctors-double-shipped-mesh", "correctors", "double, the shipped mesh",
+                  base_mesh(along=10.0), correctors=8))  # fmt: skip
     for reg in (1e-5, 1e-2):
         s.append(Spec(f"regularization-{reg:g}", "regularization", f"{reg:g}",
                       solver={"regularization": reg}))  # fmt: skip
@@ -200,7 +204,6 @@ def one(args: tuple[Spec, Path, bool]) -> dict[str, Any]:
         "varied": spec.varied,
         "value": spec.value,
         "max_courant_set": sc.get("max_courant", 0.5),
-        "correctors": spec.correctors or flume.CORRECTORS,
         "regularization": solver.get("regularization", 1e-4),
         "viscosity_cap": solver.get("viscosity_cap", 100.0),
         "pressure_floor_Pa": sc.get("pressure_floor", 0.0),
@@ -210,6 +213,9 @@ def one(args: tuple[Spec, Path, bool]) -> dict[str, Any]:
     saved = flume.CORRECTORS
     if spec.correctors is not None:
         flume.CORRECTORS = spec.correctors
+    from fricoll.core.scene import parse_scene
+
+    row["correctors"] = flume.plan_flume(parse_scene(data, source=f"{spec.id}.toml")).correctors
     run_dir = out / "runs" / spec.id
     mark = busy_cpu()
     try:
@@ -388,6 +394,8 @@ def main() -> int:
         todo = [by_id[i] for i in a.only.split(",")]
     elif a.quick:
         todo = [s for s in todo if s.quick]
+    else:
+        todo = [s for s in todo if not s.heavy]
     a.out.mkdir(parents=True, exist_ok=True)
     mark = busy_cpu()
     rows = run_rows(

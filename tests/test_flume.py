@@ -30,6 +30,7 @@ from fricoll.foam.flume import (
     arrival_times,
     bed_layer_depth,
     cell_centres,
+    expected_time_step,
     gauge_functions,
     gauge_rows,
     graded_rows,
@@ -193,20 +194,28 @@ def test_case_is_an_interfoam_case_with_gauges_and_the_same_cpp(tmp_path: Path) 
     assert meta["kind"] == "flume" and "theory_discharge_m2_s" not in meta
 
 
-def test_pressure_correctors_grow_as_the_square_of_the_bed_cells_refinement(
+def test_pressure_correctors_grow_with_the_time_step_over_the_bed_cells_height_squared(
     tmp_path: Path,
 ) -> None:
-    # the shipped mesh (h_g/64, rounded by the loader to 0.026 m) keeps its 4 correctors; on
-    # h_g/128, where 4 let the released wedge blow up within 0.03 s, the case gets 16
+    # 4 correctors per 1.8 ms of the expected step (max_courant cell_size / 35 m/s, at most
+    # 10 ms) on bed cells h_g/64, the step scaled by (h_g/64 / cell_height)^2: the shipped
+    # mesh (0.26 m x h_g/64) gets 8; the stress sweep's base (0.52 m) 16, where 4 made the
+    # front 6 % too fast against 32; h_g/128 (where 4 blew the wedge up) 4 x 17
     s = load_scene(SCENE)
     h = s.channel.depth
-    assert plan_flume(s).correctors == 4
-    assert [pressure_correctors(h / n, h) for n in (32, 64, 80, 128, 256)] == [4, 4, 8, 16, 64]
+    assert plan_flume(s).correctors == 8
+    assert expected_time_step(0.26, 0.5) == pytest.approx(0.26 * 0.5 / 35.0)
+    assert expected_time_step(2.0, 0.5) == 0.01  # maxDeltaT
+    base = 20 * h / 64
+    assert [pressure_correctors(h / n, h, base, 0.5) for n in (32, 64, 128)] == [4, 16, 68]
+    assert [pressure_correctors(h / 64, h, base * f, 0.5) for f in (0.25, 0.5, 2.0)] == [4, 8, 24]
+    assert [pressure_correctors(h / 64, h, base, co) for co in (0.25, 0.9)] == [8, 24]
     fine = parse_scene(_small(cell_height=h / 128), source="s.toml")
     plan = plan_flume(fine)
-    assert plan.correctors == 16
+    dt = 0.5 * plan.cell_size / 35.0
+    assert plan.correctors == 4 * round(dt * 4.0 / 1.8e-3)
     values = (write_flume_case(fine, tmp_path / "f", plan) / "system" / "sceneValues").read_text()
-    assert "nCorrectors             16;" in values
+    assert f"nCorrectors             {plan.correctors};" in values
 
 
 def test_gauge_depth_is_the_layer_on_the_bed_not_the_spray_above() -> None:

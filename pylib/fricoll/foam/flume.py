@@ -35,7 +35,7 @@ import numpy as np
 from fricoll.base.errors import FricollError, SolverError
 from fricoll.base.resources import foamcase_dir
 from fricoll.core import theory as th
-from fricoll.core.scenario_scene import FLUME_CELL_HEIGHT
+from fricoll.core.scenario_scene import DEFAULT_MAX_COURANT, FLUME_CELL_HEIGHT
 from fricoll.core.scene import Scene
 from fricoll.foam.case import (
     CodedSource,
@@ -77,9 +77,21 @@ FIRST_STEP = 1e-4
 AIR_VISCOSITY_FACTOR = 1.0e3
 #: the face weight min(1, alpha_f/s) of the granular stress (as the collapse)
 FRACTION_SATURATION = 0.2
-#: interFoam's pressure correctors on bed cells FLUME_CELL_HEIGHT h_g high (the loader's
-#: default cell_height: the shipped mesh); finer bed cells get more (``pressure_correctors``)
+#: interFoam's pressure correctors (``pressure_correctors``): CORRECTORS for each
+#: STEP_PER_CORRECTORS [s] of the expected time step on bed cells FLUME_CELL_HEIGHT h_g high
+#: (the loader's default cell_height), the step scaled by the square of the bed cells'
+#: refinement; the step expected is interFoam's Courant limit max_courant cell_size /
+#: COURANT_SPEED, at most MAX_DELTA_T. Measured in the flume's stress sweep (docs/stability.md):
+#: the front speed with 4, 8, 16, 32 correctors came to 10.70, 10.27, 10.09, 10.05 m/s on cells
+#: 0.52 m long (a mean step of 6.8 ms) and 11.28, 10.75, 10.36, 10.29 on cells 1.04 m long
+#: (9.4 ms): 16 and 32 are within 0.5 % of their limit on those meshes, and the rule gives them
+#: 16 and 24
 CORRECTORS = 4
+STEP_PER_CORRECTORS = 1.8e-3
+#: the speed [m/s] that sets the flume's Courant number: not the surge's (10 m/s) but the air
+#: it drags over the pad and the spray; the sweep's mean steps at max_courant 0.5 were 3.7 ms
+#: on cells 0.26 m long and 6.8 ms on 0.52 m (35 and 38 m/s)
+COURANT_SPEED = 35.0
 SHEAR_RATE_STENCIL = "cell"
 #: the explicit transpose part of the stress is left out: in the dilute spray cells the capped
 #: Coulomb viscosity (rho nu_S with the mixture's rho, in a cell of air's density) made it an
@@ -232,18 +244,31 @@ def graded_rows(fine: float, cell_height: float, height: float) -> tuple[np.ndar
     return rows, n_fine, float(r ** (n - 1)) if n > 1 else 1.0
 
 
-def pressure_correctors(cell_height: float, release_thickness: float) -> int:
-    """interFoam's pressure correctors for bed cells ``cell_height`` [m] high under a release
-    ``release_thickness`` [m] thick: CORRECTORS x r^2 rounded to a whole number (at least 1),
-    r = FLUME_CELL_HEIGHT h_g / cell_height.
+def expected_time_step(cell_size: float, max_courant: float) -> float:
+    """interFoam's time step [s] expected on cells ``cell_size`` [m] long under ``max_courant``:
+    max_courant cell_size / COURANT_SPEED, at most MAX_DELTA_T."""
+    return min(MAX_DELTA_T, max_courant * cell_size / COURANT_SPEED)
 
-    The granular viscosity's diffusion number nu dt/dy^2 grows as the square of the bed cells'
-    refinement, and the p-U coupling within a time step with it (as the collapse's, docs/model.md
-    section 13): on h_g/128 the shipped 4 correctors let the released wedge blow up within
-    0.03 s, and 16 held it (docs/stability.md). Rounded to the nearest multiple, not up: the
-    loader's default cell_height is itself rounded (0.026 m for h_g/64 = 0.02605 m)."""
+
+def pressure_correctors(
+    cell_height: float, release_thickness: float, cell_size: float, max_courant: float
+) -> int:
+    """interFoam's pressure correctors for bed cells ``cell_height`` x ``cell_size`` [m] under
+    a release ``release_thickness`` [m] thick at the Courant limit ``max_courant``:
+    CORRECTORS x round(dt r^2 / STEP_PER_CORRECTORS), at least CORRECTORS; dt the expected
+    time step (``expected_time_step``), r = FLUME_CELL_HEIGHT h_g / cell_height.
+
+    The load on the p-U coupling within a step is the granular viscosity's diffusion number
+    nu dt/dy^2, and it is largest in the thick, slow wedge as it collapses through the gate,
+    where nu is set by the grains (not the mesh): the correctors grow with dt/dy^2. Too few
+    let the pressure in the wedge swing by MPa from one step to the next and burst the
+    velocity normal to the bed (4 on cells 0.52 m long at max_courant 0.9: Courant numbers of
+    1.9 to 3.6 in the first second, none above 0.92 with 8), made the front up to 10 % too
+    fast (4 on cells 1.04 m long: 11.28 m/s against 10.29 with 32), and on h_g/128 let the
+    wedge blow up within 0.03 s (docs/stability.md)."""
+    dt = expected_time_step(cell_size, max_courant)
     r2 = (FLUME_CELL_HEIGHT * release_thickness / cell_height) ** 2
-    return CORRECTORS * max(1, math.floor(r2 + 0.5))
+    return CORRECTORS * max(1, math.floor(dt * r2 / STEP_PER_CORRECTORS + 0.5))
 
 
 def plan_flume(scene: Scene) -> FlumePlan:
@@ -283,7 +308,9 @@ def plan_flume(scene: Scene) -> FlumePlan:
         viscosity_cap=scene.solver.viscosity_cap * math.sqrt(g * h_g**3),
         shear_rate_floor=scene.solver.regularization * math.sqrt(g / h_g),
         pressure_floor=sc.pressure_floor if sc.pressure_floor is not None else 0.0,
-        correctors=pressure_correctors(sc.cell_height, h_g),
+        correctors=pressure_correctors(
+            sc.cell_height, h_g, sc.cell_size, sc.max_courant or DEFAULT_MAX_COURANT
+        ),
         gravity=g,
     )
 
