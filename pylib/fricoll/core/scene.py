@@ -1321,8 +1321,9 @@ def derived_problems(scene: Scene) -> list[str]:
             problems.append(
                 f"{scene.source}: [scenario] cell_size = {sc.cell_size:g}, cell_height = "
                 f"{sc.cell_height:g}: allowed values giving <= {MAX_COLLAPSE_CELLS:g} cells "
-                f"(here up to {cells:.3g} over {length:g} m of bed and domain_height = "
-                f"{sc.domain_height:g} m; the defaults follow [channel] depth)"
+                f"(here up to {cells:.3g} over release_length + channel_length + pad_length = "
+                f"{length:g} m of bed and domain_height = {sc.domain_height:g} m; the cells' "
+                "defaults follow [channel] depth)"
             )
     return problems
 
