@@ -251,6 +251,25 @@ def test_a_run_away_that_reached_its_end_is_refused(tmp_path: Path) -> None:
     assert "still changes by" in msg
 
 
+def test_the_courant_guard_allows_a_step_stretched_to_a_frame_not_a_burst() -> None:
+    """A limit of 0.5 (the default) is refused past 1; 0.9, which adjustableRunTime stretched
+    to 1.006 and 1.06 before frames on the flume (docs/stability.md), past 1.35 only, so that
+    the wedge's bursts (1.4 to 3.6) still are."""
+    from fricoll.foam.interfoam import InterMonitor, bound_problems, courant_allowed
+
+    assert courant_allowed(0.5) == 1.0 and courant_allowed(0.9) == pytest.approx(1.35)
+
+    def problems(limit: float, reached: float) -> list[str]:
+        m = InterMonitor(1.0, 1.0, courant_limit=limit)
+        m.alpha_min, m.alpha_max, m.max_courant = 0.0, 1.0, reached
+        return bound_problems(m)
+
+    assert problems(0.5, 0.86) == [] and problems(0.9, 1.06) == []
+    assert "reached 1.01 (> 1, interFoam's control lost)" in problems(0.5, 1.01)[0]
+    assert "reached 1.43 (> 1.35, 1.5 x max_courant 0.9" in problems(0.9, 1.43)[0]
+    assert problems(0.0, 1.01) != []  # a limit not known: 1
+
+
 @pytest.mark.openfoam
 def test_too_large_a_time_step_is_a_failed_run_with_its_case(
     foam: FoamEnvironment, tmp_path: Path, monkeypatch: pytest.MonkeyPatch

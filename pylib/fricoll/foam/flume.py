@@ -396,7 +396,7 @@ def flume_values(scene: Scene, plan: FlumePlan) -> dict[str, str]:
         "endTime": plan.end_time,
         "deltaT": FIRST_STEP,
         "writeInterval": plan.write_interval,
-        "maxCourant": scene.scenario.max_courant or 0.5,
+        "maxCourant": scene.scenario.max_courant or DEFAULT_MAX_COURANT,
         "maxDeltaT": MAX_DELTA_T,
         "gravityNormal": -g_n,
         "airDensity": AIR_DENSITY,
@@ -795,6 +795,7 @@ def run_flume(
         plan.release_area * speed,
         blow_up_factor=BLOW_UP_FACTOR,
         scale_name="the released area times the frictionless speed at the slope break,",
+        courant_limit=scene.scenario.max_courant or DEFAULT_MAX_COURANT,
     )
     solve, compiled = run_interfoam(
         env,

@@ -30,8 +30,13 @@ from fricoll.foam.library_cache import ensure_library
 from fricoll.foam.runner import AppRun, run_app, run_solver
 
 #: a finished run is refused when alpha leaves [0, 1] by more than this, or when its Courant
-#: number went above 1 (interFoam's own control lost)
+#: number went past what interFoam's own control allows (``courant_allowed``)
 ALPHA_TOLERANCE = 1e-3
+#: how far interFoam may stretch a step past its Courant limit to land on a frame: with
+#: ``writeControl adjustableRunTime`` OpenFOAM's Time rounds the steps left to the next write
+#: time to a whole number, which lengthens each by up to (k + 1/2)/k, k >= 1 (measured on the
+#: flume at max_courant 0.9: 1.006 and 1.06 in the steps before a frame, docs/stability.md)
+FRAME_STRETCH = 1.5
 #: |q| above this times the theory's: diverged (a kind may pass its own factor and scale)
 BLOW_UP_FACTOR = 1e3
 
@@ -55,6 +60,7 @@ class InterMonitor:
     alpha_min: float = math.inf
     alpha_max: float = -math.inf
     blow_up_factor: float = BLOW_UP_FACTOR  #: |q| above this x q_theory: diverged
+    courant_limit: float = 0.0  #: interFoam's maxCo of the run (0: not known)
     scale_name: str = "the theory's"  #: what q_theory is, in the message
 
     def __call__(self, line: str) -> str | None:
@@ -104,17 +110,33 @@ def progress_bar(label: str, end: float) -> Any:
     )
 
 
+def courant_allowed(courant_limit: float) -> float:
+    """The largest Courant number a run under interFoam's ``maxCo`` = ``courant_limit`` may
+    reach with its control intact: 1, or FRAME_STRETCH x the limit where that is more (a limit
+    above 2/3). Beyond it a step outran the control: a burst within one step."""
+    return max(1.0, FRAME_STRETCH * courant_limit)
+
+
 def bound_problems(monitor: InterMonitor) -> list[str]:
     """What a finished run broke: alpha out of [0, 1] by more than ALPHA_TOLERANCE, or the
-    Courant number above 1."""
+    Courant number above ``courant_allowed``."""
     problems = []
     if monitor.alpha_min < -ALPHA_TOLERANCE or monitor.alpha_max > 1 + ALPHA_TOLERANCE:
         problems.append(
             f"alpha.suspension reached [{monitor.alpha_min:.6g}, {monitor.alpha_max:.6g}] "
             f"(allowed [0, 1] within {ALPHA_TOLERANCE:g})"
         )
-    if monitor.max_courant > 1.0:
-        problems.append(f"the Courant number reached {monitor.max_courant:.3g} (> 1)")
+    allowed = courant_allowed(monitor.courant_limit)
+    if monitor.max_courant > allowed:
+        why = (
+            "interFoam's control lost"
+            if allowed == 1.0
+            else f"{FRAME_STRETCH:g} x max_courant {monitor.courant_limit:g}: past the stretch "
+            "of a step to a frame"
+        )
+        problems.append(
+            f"the Courant number reached {monitor.max_courant:.3g} (> {allowed:.3g}, {why})"
+        )
     return problems
 
 
@@ -241,7 +263,8 @@ CLOSURE_WORDS = {
 
 
 def check_bounded(monitor: InterMonitor, solve: Any, case: Path) -> None:
-    """Raise SolverError (the case kept) when alpha left [0, 1] or the Courant number 1."""
+    """Raise SolverError (the case kept) when alpha left [0, 1] or the Courant number went past
+    ``courant_allowed``."""
     if problems := bound_problems(monitor):
         raise SolverError(
             "diverged: " + "; ".join(problems), solve.command, case, solve.log, solve.tail

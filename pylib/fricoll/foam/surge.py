@@ -30,6 +30,7 @@ from fricoll.base.errors import FricollError, SolverError
 from fricoll.base.resources import foamcase_dir
 from fricoll.core.numerics import shear_rate_floor, viscosity_cap
 from fricoll.core.reference import Reference, reference
+from fricoll.core.scenario_scene import DEFAULT_MAX_COURANT
 from fricoll.core.scene import Scene
 from fricoll.foam.case import CodedSource, _num, case_values, coded_source, write_case
 from fricoll.foam.environment import FoamEnvironment
@@ -133,7 +134,7 @@ def uniform_values(scene: Scene, plan: UniformPlan, ref: Reference) -> dict[str,
         "endTime": plan.end_time,
         "deltaT": plan.delta_t,
         "writeInterval": plan.write_interval,
-        "maxCourant": scene.scenario.max_courant or 0.5,
+        "maxCourant": scene.scenario.max_courant or DEFAULT_MAX_COURANT,
         "maxDeltaT": plan.max_delta_t,
         "gravityNormal": -ch.gravity * math.cos(ch.theta),
         "airDensity": air_density(scene),
@@ -224,7 +225,11 @@ def run_uniform(
     t = time.perf_counter()
     write_uniform_case(scene, case, plan, code, ref)
     timings["write_case_s"] = time.perf_counter() - t
-    monitor = InterMonitor(plan.end_time, ref.discharge)
+    monitor = InterMonitor(
+        plan.end_time,
+        ref.discharge,
+        courant_limit=scene.scenario.max_courant or DEFAULT_MAX_COURANT,
+    )
     solve, compiled = run_interfoam(
         env,
         case,
