@@ -29,7 +29,6 @@ import numpy as np
 
 from fricoll.base.errors import FricollError, SolverError
 from fricoll.base.resources import foamcase_dir
-from fricoll.core.scenario_scene import DEFAULT_MAX_COURANT
 from fricoll.core.scene import Scene
 from fricoll.foam.case import CodedSource, _num, coded_source, granular_numbers, write_case
 from fricoll.foam.environment import FoamEnvironment
@@ -40,6 +39,7 @@ from fricoll.foam.interfoam import (
     InterMonitor,
     check_bounded,
     common_summary,
+    courant_limit,
     decompose_dict,
     donor_column,
     run_interfoam,
@@ -236,7 +236,7 @@ def collapse_values(scene: Scene, plan: CollapsePlan) -> dict[str, str]:
         "endTime": plan.end_time,
         "deltaT": plan.delta_t,
         "writeInterval": plan.write_interval,
-        "maxCourant": scene.scenario.max_courant or DEFAULT_MAX_COURANT,
+        "maxCourant": courant_limit(scene),
         "maxDeltaT": plan.max_delta_t,
         "gravityNormal": -ch.gravity,
         "airDensity": AIR_DENSITY,
@@ -466,7 +466,7 @@ def run_collapse(
         scale,
         blow_up_factor=BLOW_UP_FACTOR,
         scale_name="the column's L0 H0 sqrt(g H0) =",
-        courant_limit=scene.scenario.max_courant or DEFAULT_MAX_COURANT,
+        courant_limit=courant_limit(scene),
     )
     solve, compiled = run_interfoam(
         env,

@@ -35,7 +35,7 @@ import numpy as np
 from fricoll.base.errors import FricollError, SolverError
 from fricoll.base.resources import foamcase_dir
 from fricoll.core import theory as th
-from fricoll.core.scenario_scene import DEFAULT_MAX_COURANT, FLUME_CELL_HEIGHT
+from fricoll.core.scenario_scene import FLUME_CELL_HEIGHT
 from fricoll.core.scene import Scene
 from fricoll.foam.case import (
     CodedSource,
@@ -53,6 +53,7 @@ from fricoll.foam.interfoam import (
     InterMonitor,
     check_bounded,
     common_summary,
+    courant_limit,
     decompose_dict,
     donor_column,
     run_interfoam,
@@ -308,9 +309,7 @@ def plan_flume(scene: Scene) -> FlumePlan:
         viscosity_cap=scene.solver.viscosity_cap * math.sqrt(g * h_g**3),
         shear_rate_floor=scene.solver.regularization * math.sqrt(g / h_g),
         pressure_floor=sc.pressure_floor if sc.pressure_floor is not None else 0.0,
-        correctors=pressure_correctors(
-            sc.cell_height, h_g, sc.cell_size, sc.max_courant or DEFAULT_MAX_COURANT
-        ),
+        correctors=pressure_correctors(sc.cell_height, h_g, sc.cell_size, courant_limit(scene)),
         gravity=g,
     )
 
@@ -396,7 +395,7 @@ def flume_values(scene: Scene, plan: FlumePlan) -> dict[str, str]:
         "endTime": plan.end_time,
         "deltaT": FIRST_STEP,
         "writeInterval": plan.write_interval,
-        "maxCourant": scene.scenario.max_courant or DEFAULT_MAX_COURANT,
+        "maxCourant": courant_limit(scene),
         "maxDeltaT": MAX_DELTA_T,
         "gravityNormal": -g_n,
         "airDensity": AIR_DENSITY,
@@ -795,7 +794,7 @@ def run_flume(
         plan.release_area * speed,
         blow_up_factor=BLOW_UP_FACTOR,
         scale_name="the released area times the frictionless speed at the slope break,",
-        courant_limit=scene.scenario.max_courant or DEFAULT_MAX_COURANT,
+        courant_limit=courant_limit(scene),
     )
     solve, compiled = run_interfoam(
         env,

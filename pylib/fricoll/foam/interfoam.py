@@ -23,6 +23,7 @@ import numpy as np
 
 from fricoll.base.errors import SolverError
 from fricoll.base.resources import example_scenes
+from fricoll.core.scenario_scene import DEFAULT_MAX_COURANT
 from fricoll.core.scene import Scene
 from fricoll.foam.case import CodedSource, foam_header, write_case
 from fricoll.foam.environment import FoamEnvironment
@@ -108,6 +109,12 @@ def progress_bar(label: str, end: float) -> Any:
         bar_format="{desc}: {percentage:3.0f}%|{bar}| t = {n:.4g}/{total:.4g} s simulated "
         "[{elapsed}<{remaining}]",
     )
+
+
+def courant_limit(scene: Scene) -> float:
+    """interFoam's ``maxCo`` (and ``maxAlphaCo``) for a scenario: ``[scenario] max_courant``,
+    which the loader fills with DEFAULT_MAX_COURANT when a scene leaves it out."""
+    return scene.scenario.max_courant or DEFAULT_MAX_COURANT
 
 
 def courant_allowed(courant_limit: float) -> float:

@@ -30,7 +30,6 @@ from fricoll.base.errors import FricollError, SolverError
 from fricoll.base.resources import foamcase_dir
 from fricoll.core.numerics import shear_rate_floor, viscosity_cap
 from fricoll.core.reference import Reference, reference
-from fricoll.core.scenario_scene import DEFAULT_MAX_COURANT
 from fricoll.core.scene import Scene
 from fricoll.foam.case import CodedSource, _num, case_values, coded_source, write_case
 from fricoll.foam.environment import FoamEnvironment
@@ -39,6 +38,7 @@ from fricoll.foam.interfoam import (
     InterMonitor,
     bound_problems,
     common_summary,
+    courant_limit,
     run_interfoam,
     run_summary,
 )
@@ -134,7 +134,7 @@ def uniform_values(scene: Scene, plan: UniformPlan, ref: Reference) -> dict[str,
         "endTime": plan.end_time,
         "deltaT": plan.delta_t,
         "writeInterval": plan.write_interval,
-        "maxCourant": scene.scenario.max_courant or DEFAULT_MAX_COURANT,
+        "maxCourant": courant_limit(scene),
         "maxDeltaT": plan.max_delta_t,
         "gravityNormal": -ch.gravity * math.cos(ch.theta),
         "airDensity": air_density(scene),
@@ -228,7 +228,7 @@ def run_uniform(
     monitor = InterMonitor(
         plan.end_time,
         ref.discharge,
-        courant_limit=scene.scenario.max_courant or DEFAULT_MAX_COURANT,
+        courant_limit=courant_limit(scene),
     )
     solve, compiled = run_interfoam(
         env,
