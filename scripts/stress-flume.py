@@ -43,8 +43,9 @@ raw CSVs of earlier (or stopped) sweeps, later rows replacing earlier ids.
 
 Writes ``DIR/stress-flume.raw.csv`` (row by row: a stopped sweep keeps its rows),
 ``DIR/stress-flume.csv``, ``DIR/stress-flume.md`` and ``DIR/stress-flume.json``, and prints the
-markdown tables. A run on the base mesh takes 4.5 to 6 min of interFoam on the 2-core project
-machine, alone (docs/stability.md has each run's time); two side by side gain little there.
+markdown tables. A run on the base mesh (16 correctors) takes 7.5 to 12.5 min of interFoam on
+the 2-core project machine, 7.5 alone and the rest beside another run (docs/stability.md has
+each run's time): two side by side each take up to 1.6 x as long.
 """
 
 from __future__ import annotations
