@@ -20,9 +20,10 @@ base:
   68 correctors an estimated 3 s per step);
 * time step: ``[scenario] max_courant`` 0.25 and 0.9 (the base 0.5; the rule gives them 8 and
   24 correctors);
-* the pressure correctors: half and twice the rule's (fricoll.foam.flume.CORRECTORS,
-  monkeypatched, 2 and 8 for its 4): 8 and 32 on the base, and twice (16) on the shipped mesh
-  (``correctors-double-shipped-mesh``, against ``mesh-along-0.26``);
+* the pressure correctors (``[scenario] pressure_correctors``): half and twice the rule's:
+  8 and 32 on the base, twice (16) on the shipped mesh (``correctors-double-shipped-mesh``,
+  against ``mesh-along-0.26``), and twice and four times (8, 16) on h_g/32
+  (``correctors-*-hg32``: does the rule's 4 hold on the coarse rows?);
 * regularisation: ``[solver] regularization`` (the shear-rate floor, x sqrt(g/h_g)) 1e-5 and
   1e-2 (default 1e-4); ``[solver] viscosity_cap`` (x sqrt(g h_g^3)) 10 and 1000 (default 100);
   ``[scenario] pressure_floor`` 1e-3 and 1e-2 x rho' g h_g (default 0).
@@ -104,7 +105,8 @@ class Spec:
     value: str
     scenario: dict[str, Any] = field(default_factory=dict)  #: [scenario] keys over the base's
     solver: dict[str, Any] = field(default_factory=dict)  #: [solver] keys
-    correctors: int | None = None  #: fricoll.foam.flume.CORRECTORS (the rule's 4), None: 4
+    #: [scenario] pressure_correctors = this x the rule's (fricoll.foam.flume), None: the rule
+    corrector_factor: float | None = None
     floor_ratio: float | None = None  #: pressure_floor / (rho' g h_g)
     quick: bool = False
     heavy: bool = False  #: left out of the default sweep (``--only`` runs it)
@@ -120,16 +122,20 @@ def specs() -> list[Spec]:
         mesh = base_mesh(H_G / n)
         s.append(Spec(f"mesh-height-hg{n}", "cell_height", f"h_g/{n}", mesh, quick=n == 32,
                       heavy=n == 128))  # fmt: skip
+    for name, factor in (("double", 2.0), ("quadruple", 4.0)):  # is the rule's 4 enough there?
+        s.append(Spec(f"correctors-{name}-hg32", "correctors", f"{name} the rule's, h_g/32",
+                      base_mesh(H_G / 32), corrector_factor=factor))  # fmt: skip
     for along in (40.0, 10.0):
         mesh = base_mesh(along=along)
         size = f"{mesh['cell_size']:.2f}"
         s.append(Spec(f"mesh-along-{size}", "cell_size", f"{size} m", mesh))
     for co in (0.25, 0.9):
         s.append(Spec(f"max_courant-{co}", "max_courant", str(co), {"max_courant": co}))
-    for name, per in (("half", 2), ("double", 8)):
-        s.append(Spec(f"correctors-{name}", "correctors", f"{name} the rule's", correctors=per))
+    for name, factor in (("half", 0.5), ("double", 2.0)):
+        s.append(Spec(f"correctors-{name}", "correctors", f"{name} the rule's",
+                      corrector_factor=factor))  # fmt: skip
     s.append(Spec("correctors-double-shipped-mesh", "correctors", "double, the shipped mesh",
-                  base_mesh(along=10.0), correctors=8))  # fmt: skip
+                  base_mesh(along=10.0), corrector_factor=2.0))  # fmt: skip
     for reg in (1e-5, 1e-2):
         s.append(Spec(f"regularization-{reg:g}", "regularization", f"{reg:g}",
                       solver={"regularization": reg}))  # fmt: skip
@@ -154,7 +160,18 @@ def scene_data(spec: Spec) -> dict[str, Any]:
         m, ch = data["material"], data["channel"]
         buoyant = m["solid_fraction"] * (m["particle_density"] - m["fluid_density"])
         sc["pressure_floor"] = spec.floor_ratio * buoyant * 9.81 * ch["depth"]
+    if spec.corrector_factor is not None:
+        rule = plan(data, spec.id).correctors
+        sc["pressure_correctors"] = max(1, round(spec.corrector_factor * rule))
     return data
+
+
+def plan(data: dict[str, Any], sid: str) -> Any:
+    """The scene of ``data`` as the loader reads it, and its flume plan."""
+    from fricoll.core.scene import parse_scene
+    from fricoll.foam.flume import plan_flume
+
+    return plan_flume(parse_scene(data, source=f"{sid}.toml"))
 
 
 def log_facts(log: Path) -> dict[str, Any]:
@@ -196,34 +213,28 @@ def checks(row: dict[str, Any]) -> str:
 
 def one(args: tuple[Spec, Path, bool]) -> dict[str, Any]:
     spec, out, keep = args
-    import fricoll.foam.flume as flume
+    from fricoll.core.scene import parse_scene
+    from fricoll.foam.interfoam import courant_limit
 
     data = scene_data(spec)
-    sc, solver = data["scenario"], data.get("solver", {})
-    row: dict[str, Any] = {
+    scene = parse_scene(data, source=f"{spec.id}.toml")
+    the_plan = plan(data, spec.id)
+    row: dict[str, Any] = {  # the values the loader and the plan give the run
         "id": spec.id,
         "varied": spec.varied,
         "value": spec.value,
-        "max_courant_set": sc.get("max_courant", 0.5),
-        "regularization": solver.get("regularization", 1e-4),
-        "viscosity_cap": solver.get("viscosity_cap", 100.0),
-        "pressure_floor_Pa": sc.get("pressure_floor", 0.0),
-        "cell_size_m": sc["cell_size"],
-        "cell_height_m": sc["cell_height"],
+        "max_courant_set": courant_limit(scene),
+        "regularization": scene.solver.regularization,
+        "viscosity_cap": scene.solver.viscosity_cap,
+        "pressure_floor_Pa": the_plan.pressure_floor,
+        "cell_size_m": scene.scenario.cell_size,
+        "cell_height_m": scene.scenario.cell_height,
+        "correctors": the_plan.correctors,
     }
-    saved = flume.CORRECTORS
-    if spec.correctors is not None:
-        flume.CORRECTORS = spec.correctors
-    from fricoll.core.scene import parse_scene
-
-    row["correctors"] = flume.plan_flume(parse_scene(data, source=f"{spec.id}.toml")).correctors
     run_dir = out / "runs" / spec.id
     mark = busy_cpu()
-    try:
-        res, failure = attempt(data, run_dir, TIMEOUT_S, log_facts)
-        row.update(failure)
-    finally:
-        flume.CORRECTORS = saved
+    res, failure = attempt(data, run_dir, TIMEOUT_S, log_facts)
+    row.update(failure)
     if res is not None:
         s = res.summary
         row.update({k: s[k] for k in COLUMNS if k in s})

@@ -33,6 +33,7 @@ from fricoll.foam.flume import (
     expected_time_step,
     gauge_functions,
     gauge_rows,
+    corrector_check,
     graded_rows,
     initial_p_rgh,
     plan_flume,
@@ -218,6 +219,31 @@ def test_pressure_correctors_grow_with_the_time_step_over_the_bed_cells_height_s
     assert f"nCorrectors             {plan.correctors};" in values
 
 
+def test_scene_sets_the_correctors_and_a_run_slower_than_the_rule_warns() -> None:
+    chosen = parse_scene(_small(pressure_correctors=12), source="s.toml")
+    assert plan_flume(chosen).correctors == 12
+    with pytest.raises(SceneError, match=r"pressure_correctors = 0: allowed .*1"):
+        parse_scene(_small(pressure_correctors=0), source="s.toml")
+    collapse = tomllib.loads((REPO / "scenes" / "column-collapse.toml").read_text())
+    collapse["scenario"]["pressure_correctors"] = 8
+    with pytest.raises(SceneError, match=r"pressure_correctors.*only with kind = 'flume'"):
+        parse_scene(collapse, source="c.toml")
+    plan = plan_flume(load_scene(SCENE))  # 8 correctors for 0.5 x 0.26 m / 35 m/s = 3.7 ms
+    expected = 0.5 * plan.cell_size / 35.0
+    as_planned = corrector_check(plan, 0.5, 5000, 5000 * expected, False)
+    assert as_planned["warnings"] == []
+    assert as_planned["pressure_correctors_for_mean_step"] == plan.correctors
+    assert as_planned["time_step_expected_s"] == pytest.approx(expected)
+    slow_air = corrector_check(plan, 0.5, 1000, 1000 * 2.5 * expected, False)
+    assert slow_air["pressure_correctors_for_mean_step"] == 4 * round(2.5 * expected / 1.8e-3)
+    (warning,) = slow_air["warnings"]
+    assert "pressure_correctors = 20" in warning and "8 correctors" in warning
+    assert corrector_check(plan, 0.5, 1000, 1000 * 2.5 * expected, True)["warnings"] == []
+    # within STEP_SLACK (1.25) of the expected step: no warning; past it: the rule's 12
+    assert corrector_check(plan, 0.5, 1000, 1000 * 1.2 * expected, False)["warnings"] == []
+    assert "= 12 " in corrector_check(plan, 0.5, 1000, 1000 * 1.3 * expected, False)["warnings"][0]
+
+
 def test_gauge_depth_is_the_layer_on_the_bed_not_the_spray_above() -> None:
     rows = np.array([0.1, 0.1, 0.1, 0.2])
     alpha = np.array(
@@ -265,6 +291,9 @@ def test_small_flume_runs_bounded_and_its_gauges_see_the_surge(
     t1, t2 = s["front_arrival_s"]
     assert 0 < t1 < t2 < 2.5
     assert s["front_speed_m_s"] == pytest.approx((9.0 - 4.0) / (t2 - t1))
+    assert s["time_step_mean_s"] == pytest.approx(2.5 / s["time_steps"], rel=1e-9)
+    assert s["time_step_expected_s"] == pytest.approx(min(0.01, 0.5 * 0.25 / 35.0))
+    assert isinstance(s["warnings"], list)
     # a frictionless block from rest would be faster; the surge is slower but moving
     assert 0.5 < s["front_speed_m_s"] < math.sqrt(2 * 9.81 * math.sin(math.radians(31)) * 9.0)
     gauges = pd.read_csv(out / "gauges.csv")

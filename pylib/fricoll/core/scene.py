@@ -204,6 +204,8 @@ class Scenario:
     gauges: tuple[float, ...] | None = None  #: flume: gauge distances from the gate [m]
     cell_height: float | None = None  #: flume: the bed cells' height normal to the bed [m]
     fine_height: float | None = None  #: flume: the uniform layer of bed cells [m]
+    #: flume: interFoam's pressure correctors (None: the rule of fricoll.foam.flume)
+    pressure_correctors: int | None = None
 
     @property
     def active(self) -> bool:
@@ -710,6 +712,16 @@ _SPEC: dict[str, dict[str, tuple[type, _Check | None]]] = {
         "gauges": (list, _gauges_check),
         "cell_height": (_NUM, _closed(1e-5, 10.0, "the bed cells' height", "m")),
         "fine_height": (_NUM, _closed(1e-4, 1e3, "the layer of uniform bed cells", "m")),
+        "pressure_correctors": (
+            int,
+            _between(
+                1,
+                1000,
+                "interFoam's pressure correctors per time step",
+                lo_open=False,
+                hi_open=False,
+            ),
+        ),
     },
 }
 _REQUIRED = {

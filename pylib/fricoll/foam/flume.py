@@ -93,6 +93,8 @@ STEP_PER_CORRECTORS = 1.8e-3
 #: it drags over the pad and the spray; the sweep's mean steps at max_courant 0.5 were 3.7 ms
 #: on cells 0.26 m long and 6.8 ms on 0.52 m (35 and 38 m/s)
 COURANT_SPEED = 35.0
+#: a run's mean time step this many times the expected one gets a warning (``corrector_check``)
+STEP_SLACK = 1.25
 SHEAR_RATE_STENCIL = "cell"
 #: the explicit transpose part of the stress is left out: in the dilute spray cells the capped
 #: Coulomb viscosity (rho nu_S with the mixture's rho, in a cell of air's density) made it an
@@ -268,8 +270,45 @@ def pressure_correctors(
     fast (4 on cells 1.04 m long: 11.28 m/s against 10.29 with 32), and on h_g/128 let the
     wedge blow up within 0.03 s (docs/stability.md)."""
     dt = expected_time_step(cell_size, max_courant)
+    return correctors_for_step(dt, cell_height, release_thickness)
+
+
+def correctors_for_step(dt: float, cell_height: float, release_thickness: float) -> int:
+    """The rule of ``pressure_correctors`` for a time step ``dt`` [s]: CORRECTORS x
+    round(dt r^2 / STEP_PER_CORRECTORS), at least CORRECTORS, r = FLUME_CELL_HEIGHT h_g /
+    cell_height."""
     r2 = (FLUME_CELL_HEIGHT * release_thickness / cell_height) ** 2
     return CORRECTORS * max(1, math.floor(dt * r2 / STEP_PER_CORRECTORS + 0.5))
+
+
+def corrector_check(
+    plan: FlumePlan, max_courant: float, steps: int, simulated: float, chosen: bool
+) -> dict[str, Any]:
+    """The time step the corrector rule assumed against the one the run took: the summary's
+    ``time_step_expected_s`` (``expected_time_step``), ``time_step_mean_s`` (simulated time
+    over steps), ``pressure_correctors_for_mean_step`` (the rule at the mean step), and
+    ``warnings``: one when the mean step was more than STEP_SLACK x the expected one and the
+    rule at it asks for more correctors than the run had (its air slower than COURANT_SPEED;
+    not when the scene set ``pressure_correctors`` itself, ``chosen``)."""
+    expected = expected_time_step(plan.cell_size, max_courant)
+    mean = simulated / steps if steps > 0 else 0.0
+    needed = correctors_for_step(mean, float(plan.rows[0]), plan.release_thickness)
+    warnings = []
+    if not chosen and mean > STEP_SLACK * expected and needed > plan.correctors:
+        warnings.append(
+            f"the mean time step {1e3 * mean:.3g} ms was {mean / expected:.2g} x the "
+            f"{1e3 * expected:.3g} ms the pressure correctors were set for (the air slower "
+            f"than {COURANT_SPEED:g} m/s): {plan.correctors} correctors, the rule at the mean "
+            f"step gives {needed}; too few let the released wedge's pressure swing and make "
+            f"the front fast (docs/stability.md). Set [scenario] pressure_correctors = "
+            f"{needed} and run again to check the result"
+        )
+    return {
+        "time_step_expected_s": expected,
+        "time_step_mean_s": mean,
+        "pressure_correctors_for_mean_step": needed,
+        "warnings": warnings,
+    }
 
 
 def plan_flume(scene: Scene) -> FlumePlan:
@@ -309,7 +348,8 @@ def plan_flume(scene: Scene) -> FlumePlan:
         viscosity_cap=scene.solver.viscosity_cap * math.sqrt(g * h_g**3),
         shear_rate_floor=scene.solver.regularization * math.sqrt(g / h_g),
         pressure_floor=sc.pressure_floor if sc.pressure_floor is not None else 0.0,
-        correctors=pressure_correctors(sc.cell_height, h_g, sc.cell_size, courant_limit(scene)),
+        correctors=sc.pressure_correctors
+        or pressure_correctors(sc.cell_height, h_g, sc.cell_size, courant_limit(scene)),
         gravity=g,
     )
 
@@ -721,6 +761,13 @@ def evaluate_flume(
         "shear_rate_floor_1_s": plan.shear_rate_floor,
         "pressure_floor_Pa": plan.pressure_floor,
         "pressure_correctors": plan.correctors,
+        **corrector_check(
+            plan,
+            courant_limit(scene),
+            monitor.steps,
+            monitor.times[-1],
+            scene.scenario.pressure_correctors is not None,
+        ),
     }
     x_front = plan.polyline_distance(s_front)
     front = {"t_s": times, "x_front_m": np.asarray(x_front, dtype=float)}
@@ -829,6 +876,9 @@ def run_flume(
             solve.tail,
         )
     summary.update(run_summary(compiled, env, timings, parallel=parallel))
+    for warning in summary["warnings"]:
+        if notify is not None:
+            notify(f"warning: {warning}")
     history = {"t_s": np.asarray(monitor.times), "volume_m3": np.asarray(monitor.volumes)}
     return FlumeRun(local, summary, front, deposit, gauges, frames, plan, history)
 
