@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fricoll.api import run_scene
+from fricoll.api import run, run_scene
 from fricoll.base.errors import SolverError
 from fricoll.core.scene import default_scene, load_scene
 from fricoll.foam.environment import FoamEnvironment
@@ -257,6 +257,41 @@ def test_sigterm_stops_a_scripts_run_and_keeps_the_case(
     assert proc.returncode != 0 and "Interrupted: stopped by signal 15" in err
     case = _kept_case(out, err)
     assert case.parent.parent.name == "failed"  # out/failed/<stamp>/case
+
+
+def test_a_killed_runs_case_is_kept_by_the_next_run(foam: FoamEnvironment, tmp_path: Path) -> None:
+    # SIGKILL (the OOM killer, kill -9) gives fricoll no chance to keep the case itself: the
+    # next run's clean-up of the solver's work folders copies it into the killed run's results
+    # (out/failed/<stamp>-killed/case) before removing the work folder; without a solver
+    # account the case was in the attempt folder already, moved to failed/ by the next run
+    import signal
+    import time
+
+    slow, out = _slow_scene(tmp_path), tmp_path / "slow"
+    script = tmp_path / "run.py"
+    script.write_text(
+        "from fricoll.api import run\n"
+        f"run({str(slow)!r}, {str(out)!r}, progress=False, plot=False)\n"
+    )
+    proc = subprocess.Popen([sys.executable, str(script)], stderr=subprocess.PIPE, text=True)
+    time.sleep(5.0)
+    assert proc.poll() is None, "the slow run ended before SIGKILL"
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate(timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    assert not (out / "failed").exists()  # nothing kept it yet
+    said: list[str] = []
+    quick = run(SCENES / "glass-beads-water.toml", out, plot=False, env=foam, notify=said.append)
+    assert quick.summary["converged"]
+    (failed,) = (out / "failed").iterdir()
+    case = _kept_case(failed, "")
+    assert case == failed / "case"
+    if foam.account is not None:
+        assert failed.name.endswith("-killed"), failed
+        assert "ended before it finished (SIGKILL" in (failed / "error.txt").read_text()
+        assert any(m.endswith(f"kept at {case}") for m in said), said
+    else:
+        assert failed.name.endswith("-incomplete"), failed
 
 
 def test_a_solver_error_shows_the_command_without_openfoams_environment(tmp_path: Path) -> None:

@@ -604,3 +604,57 @@ def test_clean_stale_work(acct: Account) -> None:
     assert live.parent.is_dir() and unowned_new.is_dir()
     env.discard(live)
     shutil.rmtree(unowned_new)
+
+
+def _killed_run(env: FoamEnvironment, attempt: Path, owner: tuple[int, int] | None) -> Path:
+    """A work folder as a killed run leaves it: its case handed to the account, its owner
+    process gone; its results' attempt folder ``attempt``."""
+    case = env.new_work_case("killed", rescue_to=attempt, rescue_owner=owner)
+    assert case is not None
+    (case / "0").mkdir(parents=True)
+    (case / "log.simpleFoam").write_text("Time = 1\n")
+    (case / "0" / "U").write_text("field\n")
+    env.hand_over(case)
+    gone = subprocess.Popen(["true"])
+    gone.wait()
+    info = json.loads((case.parent / "owner.json").read_text())
+    (case.parent / "owner.json").write_text(json.dumps({**info, "pid": gone.pid}))
+    return case
+
+
+def test_a_killed_runs_case_goes_to_its_results_not_through_a_planted_link(
+    acct: Account, tmp_path: Path
+) -> None:
+    env = acct.env
+    user = (acct.uid, acct.gid)  # the results' owner
+    out = tmp_path / "out"
+    out.mkdir()
+    os.chown(out, *user)
+    attempt = out / ".attempt-20261223T180000-abcdef"
+    attempt.mkdir()
+    os.chown(attempt, *user)
+    case = _killed_run(env, attempt, user)
+    said: list[str] = []
+    assert case.parent in env.clean_stale_work(notify=said.append)
+    kept = out / "failed" / "20261223T180000-abcdef-killed"
+    assert not case.parent.exists() and not attempt.exists()
+    assert (kept / "case" / "log.simpleFoam").read_text() == "Time = 1\n"
+    assert (kept / "case" / "0" / "U").stat().st_uid == acct.uid
+    assert "ended before it finished (SIGKILL" in (kept / "error.txt").read_text()
+    assert len(said) == 1 and said[0].endswith(f"kept at {kept}/case"), said
+    # the attempt swapped for a link to a root folder: nothing is written through it
+    target = tmp_path / "root-only"
+    target.mkdir()
+    attempt2 = out / ".attempt-20261223T190000-123456"
+    case2 = _killed_run(env, attempt2, user)
+    attempt2.symlink_to(target)
+    assert case2.parent in env.clean_stale_work()
+    assert list(target.iterdir()) == [] and not case2.parent.exists()
+    # root's results, whose attempt folder another user's (not theirs to fill): refused
+    (tmp_path / "root-out").mkdir()
+    attempt3 = tmp_path / "root-out" / ".attempt-20261223T200000-654321"
+    attempt3.mkdir()
+    os.chown(attempt3, acct.uid, acct.gid)
+    case3 = _killed_run(env, attempt3, None)
+    assert case3.parent in env.clean_stale_work()
+    assert list(attempt3.iterdir()) == []

@@ -202,10 +202,11 @@ def run(
         )
     out_path = Path(out) if out is not None else Path("fricoll-out") / sc.name
     env = env or find_openfoam()
-    env.clean_stale_work()
+    env.clean_stale_work(notify=lambda message: _say(notify, message))
     # SIGTERM/SIGHUP stop a script's run like Ctrl-C (the case kept), where nobody handles them
     with stop_signals.while_running(), ResultsDir(out_path, results_owner(owner)) as results:
-        work = env.new_work_case(sc.name)
+        # a killed run's case is copied here by the next run's clean_stale_work
+        work = env.new_work_case(sc.name, rescue_to=results.attempt, rescue_owner=results.owner)
         in_place = work is None
         case = results.attempt / "case" if in_place else work
         copy = results.attempt / "case"

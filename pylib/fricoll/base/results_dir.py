@@ -26,6 +26,7 @@ import shutil
 import signal
 import stat
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from fricoll.base import safefs
@@ -229,6 +230,55 @@ class ResultsDir:
             if fd >= 0:
                 os.close(fd)  # closing the lock fd releases the flock
                 setattr(self, attr, -1)
+
+
+def rescue_attempt(
+    attempt: Path, owner: tuple[int, int] | None, fill: Callable[[int], str]
+) -> Path | None:
+    """Complete the attempt folder ``attempt`` (``OUT/.attempt-*``) of a run whose process was
+    killed: ``fill(attempt_fd)`` copies into it what it can (the case) and returns why the run
+    ended, written as ``error.txt``; then the attempt goes to ``OUT/failed/<stamp>-killed``
+    (left as it is when another run holds ``OUT``: that run's successor moves it). Returns its
+    path, or None when ``OUT`` or the attempt is gone, not a plain folder, not owned by the
+    caller or ``owner``, or already holds a case.
+    """
+    if not attempt.name.startswith(_ATTEMPT):
+        return None
+    out = attempt.parent
+    try:
+        if not stat.S_ISDIR(os.lstat(out).st_mode):
+            return None
+    except OSError:
+        return None
+    rd = ResultsDir(out, owner)
+    try:
+        rd._open_out()
+    except (OSError, FricollError):
+        rd._close()
+        return None
+    try:
+        try:
+            afd = os.open(attempt.name, _DIR_FLAGS, dir_fd=rd._out_fd)
+        except OSError:
+            return None
+        try:
+            allowed = {os.geteuid()} | ({owner[0]} if owner else set())
+            if os.fstat(afd).st_uid not in allowed or _exists(afd, "case"):
+                return None
+            rd._attempt_fd = afd
+            message = fill(afd)
+            with contextlib.suppress(OSError):  # a full disk: the case is still there
+                rd.write("error.txt", message.rstrip("\n") + "\n")
+        finally:
+            rd._attempt_fd = -1
+            os.close(afd)
+        try:
+            rd._lock()
+        except FricollError:
+            return attempt
+        return rd._to_failed(attempt.name, attempt.name[len(_ATTEMPT) :] + "-killed")
+    finally:
+        rd._close()
 
 
 #: what a run publishes; the previous run's entries of these names are replaced together

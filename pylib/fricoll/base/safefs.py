@@ -200,19 +200,31 @@ def copy_tree(
     then they are recreated with the same target. ``owner`` (uid, gid) is given to everything
     created. Returns the skipped entries as ``"relpath: reason"``.
     """
+    dest = Path(os.path.abspath(dest))
+    pfd = os.open(os.path.realpath(dest.parent), _DIR_FLAGS & ~os.O_NOFOLLOW)
+    try:
+        return copy_tree_at(src, pfd, dest.name, allowed_uids, owner, keep_link)
+    finally:
+        os.close(pfd)
+
+
+def copy_tree_at(
+    src: Path,
+    parent_fd: int,
+    name: str,
+    allowed_uids: set[int],
+    owner: tuple[int, int] | None = None,
+    keep_link: KeepLink | None = None,
+) -> list[str]:
+    """:func:`copy_tree` into the new folder ``name`` of the open folder ``parent_fd``."""
     skipped: list[str] = []
     sfd = open_dir(src)
     try:
         st = os.fstat(sfd)
         if st.st_uid not in allowed_uids:
             raise UnsafePath(errno.EPERM, f"{src} is owned by uid {st.st_uid}")
-        dest = Path(os.path.abspath(dest))
-        pfd = os.open(os.path.realpath(dest.parent), _DIR_FLAGS & ~os.O_NOFOLLOW)
-        try:
-            os.mkdir(dest.name, 0o700, dir_fd=pfd)
-            dfd = os.open(dest.name, _DIR_FLAGS, dir_fd=pfd)
-        finally:
-            os.close(pfd)
+        os.mkdir(name, 0o700, dir_fd=parent_fd)
+        dfd = os.open(name, _DIR_FLAGS, dir_fd=parent_fd)
         try:
             _copy_fd(sfd, dfd, "", allowed_uids, owner, keep_link, skipped)
             _finish(dfd, 0o755, owner, st)

@@ -152,12 +152,15 @@ def _foam_checks(clean: bool) -> list[Check]:
         )
     else:
         out.append(Check("compiled library", "info", f"{problem}: the next run rebuilds it"))
-    stale = env.clean_stale_work() if clean else []
+    kept: list[str] = []
+    stale = env.clean_stale_work(notify=kept.append) if clean else []
     out.append(
         Check(
             "work folders",
             "ok",
-            f"removed {len(stale)} left by crashed runs" if clean else "see --clean",
+            f"removed {len(stale)} left by crashed runs" + "".join(f"; {k}" for k in kept)
+            if clean
+            else "see --clean",
         )
     )
     return out

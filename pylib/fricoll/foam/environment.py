@@ -43,6 +43,7 @@ hard links at any moment. What root does, and why it is safe:
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import pwd
@@ -50,11 +51,12 @@ import re
 import shutil
 import stat
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from fricoll.base import safefs
+from fricoll.base import results_dir, safefs
 from fricoll.base.errors import FricollError, OpenFOAMNotFound
 
 DEFAULT_ENV_FILE = Path("/opt/fricoll/openfoam-env.json")
@@ -112,10 +114,19 @@ class FoamEnvironment:
         pw = pwd.getpwnam(self.account)
         return pw.pw_uid, pw.pw_gid
 
-    def new_work_case(self, label: str) -> Path | None:
+    def new_work_case(
+        self,
+        label: str,
+        rescue_to: Path | None = None,
+        rescue_owner: tuple[int, int] | None = None,
+    ) -> Path | None:
         """Create a root-owned work folder ``work_root/<label>-<random>/`` (0711, with
         ``owner.json``) and return its not yet existing ``case`` subfolder, for root to write
-        the case into before :meth:`hand_over`. None without an account (work in place)."""
+        the case into before :meth:`hand_over`. None without an account (work in place).
+
+        ``rescue_to``: the run's attempt folder in its results (``ResultsDir.attempt``, its
+        files for ``rescue_owner``), where :meth:`clean_stale_work` copies the case should the
+        run's process be killed."""
         if self.account is None or self.work_root is None:
             return None
         name = f"{_LABEL.sub('_', label)[:64] or 'case'}-{os.urandom(6).hex()}"
@@ -129,6 +140,8 @@ class FoamEnvironment:
                     "pid": os.getpid(),
                     "start_time": process_start_time(os.getpid()),
                     "created": time.time(),
+                    "rescue_to": None if rescue_to is None else os.path.abspath(rescue_to),
+                    "rescue_owner": None if rescue_owner is None else list(rescue_owner),
                 }
                 safefs.write_atomic(wfd, OWNER_FILE, json.dumps(owner).encode(), 0o644)
             finally:
@@ -148,6 +161,45 @@ class FoamEnvironment:
             return
         safefs.hand_over_tree(case, *self._ids())
 
+    def _rescue(self, case: Path, owner: _Owner) -> Path | None:
+        """Copy ``case`` of a killed run into its attempt folder, moved to ``failed/``; return
+        where it went, None if nothing was kept (no case, the results gone or not safe)."""
+        try:
+            if not stat.S_ISDIR(os.lstat(case).st_mode) or owner.rescue_to is None:
+                return None
+        except OSError:
+            return None
+        started = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
+
+        def fill(attempt_fd: int) -> str:
+            with contextlib.suppress(OSError):  # e.g. a full disk: error.txt still says why
+                safefs.copy_tree_at(
+                    case, attempt_fd, "case", self._allowed(), owner.rescue_owner, self._keep
+                )
+            return (
+                f"the run's process (pid {owner.pid}) ended before it finished (SIGKILL, a "
+                f"crash or the machine's end); its case was copied out of the solver's work "
+                f"folder by fricoll (pid {os.getpid()}) on {started}"
+            )
+
+        return results_dir.rescue_attempt(owner.rescue_to, owner.rescue_owner, fill)
+
+    def _allowed(self) -> set[int]:
+        """The owners of what is copied out of a case: root, us, the solver account."""
+        allowed = {0, os.geteuid()}
+        if self.account is not None:
+            allowed.add(self._ids()[0])
+        return allowed
+
+    def _keep(self, rel: str, target: str, st: os.stat_result) -> bool:
+        """Keep a case's link to the cached library (root-owned, into the cache)."""
+        cache = os.path.realpath(self.cache_root)
+        return (
+            st.st_uid == os.geteuid()
+            and os.path.isabs(target)
+            and os.path.normpath(target).startswith(cache + os.sep)
+        )
+
     def retrieve(self, case: Path, dest: Path, owner: tuple[int, int] | None) -> list[str]:
         """Copy the account-owned ``case`` tree to ``dest`` (must not exist; its parent must be
         a folder root trusts) without following anything; return the skipped entries.
@@ -157,19 +209,7 @@ class FoamEnvironment:
         symlinks, FIFOs, devices, sockets, hard links, foreign files. Everything created gets
         ``owner`` (uid, gid) when given.
         """
-        allowed = {0, os.geteuid()}
-        if self.account is not None:
-            allowed.add(self._ids()[0])
-        cache = os.path.realpath(self.cache_root)
-
-        def keep(rel: str, target: str, st: os.stat_result) -> bool:
-            return (
-                st.st_uid == os.geteuid()
-                and os.path.isabs(target)
-                and os.path.normpath(target).startswith(cache + os.sep)
-            )
-
-        return safefs.copy_tree(case, dest, allowed, owner, keep)
+        return safefs.copy_tree(case, dest, self._allowed(), owner, self._keep)
 
     def discard(self, case: Path) -> None:
         """Remove the work folder of ``case`` (``case.parent``) as root (no-op without an
@@ -187,9 +227,13 @@ class FoamEnvironment:
         if stat.S_ISDIR(st.st_mode):
             shutil.rmtree(work)
 
-    def clean_stale_work(self) -> list[Path]:
+    def clean_stale_work(self, notify: Callable[[str], None] | None = None) -> list[Path]:
         """Remove work folders whose owner process is gone (pid absent or reused), and folders
-        without a readable root-owned ``owner.json`` older than an hour; return them."""
+        without a readable root-owned ``owner.json`` older than an hour; return them.
+
+        A killed run's case is first copied to the results it was for (``rescue_to`` of
+        :meth:`new_work_case`: ``OUT/failed/<stamp>-killed/case``, with ``error.txt``), and
+        ``notify`` is told where."""
         if self.account is None or self.work_root is None:
             return []
         removed: list[Path] = []
@@ -210,17 +254,30 @@ class FoamEnvironment:
             if owner is None:
                 stale = now - st.st_mtime > STALE_UNOWNED_S
             else:
-                pid, start = owner
-                now_start = process_start_time(pid)
-                stale = now_start is None or (start is not None and now_start != start)
+                now_start = process_start_time(owner.pid)
+                stale = now_start is None or (owner.start is not None and now_start != owner.start)
             if stale:
+                if owner is not None and owner.rescue_to is not None:
+                    kept = self._rescue(path / "case", owner)
+                    if kept is not None and notify is not None:
+                        notify(f"the case of a killed run (pid {owner.pid}) kept at {kept}/case")
                 shutil.rmtree(path, ignore_errors=True)
                 removed.append(path)
         return removed
 
 
-def _read_owner(work: Path) -> tuple[int, int | None] | None:
-    """(pid, start time) from a root-owned ``owner.json`` in ``work``, None if unreadable."""
+@dataclass(frozen=True)
+class _Owner:
+    """A work folder's ``owner.json``."""
+
+    pid: int
+    start: int | None  #: the process's start time (clock ticks since boot)
+    rescue_to: Path | None  #: the attempt folder of its results (absolute)
+    rescue_owner: tuple[int, int] | None  #: (uid, gid) of those results
+
+
+def _read_owner(work: Path) -> _Owner | None:
+    """The root-owned ``owner.json`` in ``work``, None if unreadable."""
     try:
         dfd = safefs.open_dir(work)
     except OSError:
@@ -231,9 +288,13 @@ def _read_owner(work: Path) -> tuple[int, int | None] | None:
             return None
         with os.fdopen(fd, "rb") as fh:
             data = json.loads(fh.read(4096))
-        pid = int(data["pid"])
-        start = data.get("start_time")
-        return pid, None if start is None else int(start)
+        start, to, ids = data.get("start_time"), data.get("rescue_to"), data.get("rescue_owner")
+        return _Owner(
+            int(data["pid"]),
+            None if start is None else int(start),
+            Path(to) if isinstance(to, str) and os.path.isabs(to) else None,
+            (int(ids[0]), int(ids[1])) if isinstance(ids, list) and len(ids) == 2 else None,
+        )
     except (OSError, ValueError, KeyError, TypeError):
         return None
     finally:
