@@ -5,7 +5,7 @@ Usage: .venv/bin/python scripts/flume-study.py [--out DIR] [--jobs N] [--mu-s 0.
        [--cell-height H] [--cell-size DX] [--wall-friction MU_W ...]
 
 Runs scenes/usgs-flume.toml with each mu_s (mu_2 = mu_s + 0.28, I0 0.4 as shipped) and each
-sidewall friction mu_w, on the mesh given (default: the scene's, 13 600 cells). Each run is
+sidewall friction mu_w, on the mesh given (default: the scene's, 16 713 cells). Each run is
 ``fricoll.run(scene, DIR/runs/<id>)`` with its pictures; a failure is a row, never a crash.
 
 Writes ``DIR/flume-calibration.csv`` (one row per run: the front's arrival at the gauges, the

@@ -258,7 +258,12 @@ class FoamEnvironment:
                 stale = now_start is None or (owner.start is not None and now_start != owner.start)
             if stale:
                 if owner is not None and owner.rescue_to is not None:
-                    kept = self._rescue(path / "case", owner)
+                    try:
+                        kept = self._rescue(path / "case", owner)
+                    except Exception as exc:  # never let a rescue stop the runs after it
+                        kept = None
+                        if notify is not None:
+                            notify(f"the case of a killed run (pid {owner.pid}) not kept: {exc}")
                     if kept is not None and notify is not None:
                         notify(f"the case of a killed run (pid {owner.pid}) kept at {kept}/case")
                 shutil.rmtree(path, ignore_errors=True)
