@@ -107,6 +107,8 @@ class Spec:
     solver: dict[str, Any] = field(default_factory=dict)  #: [solver] keys
     #: [scenario] pressure_correctors = this x the rule's (fricoll.foam.flume), None: the rule
     corrector_factor: float | None = None
+    #: run only this many of the base's frames (its write_interval kept): past the last gauge
+    end_frames: int | None = None
     floor_ratio: float | None = None  #: pressure_floor / (rho' g h_g)
     quick: bool = False
     heavy: bool = False  #: left out of the default sweep (``--only`` runs it)
@@ -122,6 +124,11 @@ def specs() -> list[Spec]:
         mesh = base_mesh(H_G / n)
         s.append(Spec(f"mesh-height-hg{n}", "cell_height", f"h_g/{n}", mesh, quick=n == 32,
                       heavy=n == 128))  # fmt: skip
+    # h_g/128 with half the rule's 68 correctors, stopped past the 90 m gauge (38 of 60 frames,
+    # 11.65 s): the front speed normal to the bed where the full run costs hours
+    label = "h_g/128, 34 correctors, to 11.65 s"
+    s.append(Spec("mesh-height-hg128-to-90m", "cell_height", label, base_mesh(H_G / 128),
+                  corrector_factor=0.5, end_frames=38, heavy=True))  # fmt: skip
     for name, factor in (("double", 2.0), ("quadruple", 4.0)):  # is the rule's 4 enough there?
         s.append(Spec(f"correctors-{name}-hg32", "correctors", f"{name} the rule's, h_g/32",
                       base_mesh(H_G / 32), corrector_factor=factor))  # fmt: skip
@@ -160,9 +167,13 @@ def scene_data(spec: Spec) -> dict[str, Any]:
         m, ch = data["material"], data["channel"]
         buoyant = m["solid_fraction"] * (m["particle_density"] - m["fluid_density"])
         sc["pressure_floor"] = spec.floor_ratio * buoyant * 9.81 * ch["depth"]
-    if spec.corrector_factor is not None:
-        rule = plan(data, spec.id).correctors
-        sc["pressure_correctors"] = max(1, round(spec.corrector_factor * rule))
+    if spec.corrector_factor is not None or spec.end_frames is not None:
+        before = plan(data, spec.id)
+        if spec.corrector_factor is not None:
+            sc["pressure_correctors"] = max(1, round(spec.corrector_factor * before.correctors))
+        if spec.end_frames is not None:
+            sc["write_interval"] = before.write_interval
+            sc["end_time"] = spec.end_frames * before.write_interval
     return data
 
 
