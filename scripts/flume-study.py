@@ -2,7 +2,7 @@
 """Calibration of the USGS flume surge against its published front speed (issue 8, scenario 3).
 
 Usage: .venv/bin/python scripts/flume-study.py [--out DIR] [--jobs N] [--mu-s 0.95 1.05 ...]
-       [--cell-height H] [--cell-size DX] [--wall-friction MU_W ...]
+       [--cell-height H] [--cell-size DX] [--wall-friction MU_W ...] [--retable SUMMARY ...]
 
 Runs scenes/usgs-flume.toml with each mu_s (mu_2 = mu_s + 0.28, I0 0.4 as shipped) and each
 sidewall friction mu_w, on the mesh given (default: the scene's, 16 713 cells). Each run is
@@ -11,13 +11,16 @@ sidewall friction mu_w, on the mesh given (default: the scene's, 16 713 cells). 
 Writes ``DIR/flume-calibration.csv`` (one row per run: the front's arrival at the gauges, the
 front speed between them, the peak depths, the runout and the deposit on the pad, the mass
 change, the cost) and ``DIR/flume-calibration.png`` (front speed against mu_s, with the
-published ~10 m/s), and prints a markdown table. Run side by side with ``--jobs 2`` on the
+published ~10 m/s), and prints a markdown table. ``--retable`` makes no runs: the same from
+the ``summary.json`` of earlier runs (``fricoll run`` outputs with their ``case/scene.toml``). Run side by side with ``--jobs 2`` on the
 2-core project machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import json
 import sys
 import time
 import tomllib
@@ -34,7 +37,9 @@ FIELDS = (
     "id", "mu_s", "wall_friction", "status", "front_speed_m_s", "arrival_32_s", "arrival_66_s",
     "arrival_90_s", "speed_32_66_m_s", "speed_66_90_m_s", "peak_32_m", "peak_66_m", "peak_90_m",
     "runout_m", "deposit_on_pad_m3", "deposit_max_thickness_on_pad_m", "mass_rel_error",
-    "reached_domain_end", "cells", "time_steps", "solver_wall_time_s", "wall_time_s", "reason",
+    "reached_domain_end", "outflow_outlet_rel", "outflow_atmosphere_rel", "max_courant",
+    "alpha_min", "alpha_max", "pressure_correctors", "cells", "time_steps", "solver_wall_time_s",
+    "wall_time_s", "reason",
 )  # fmt: skip
 
 
@@ -66,21 +71,46 @@ def one(args: tuple[float, float, float | None, float | None, Path]) -> dict[str
             progress=False,
             timeout_s=TIMEOUT_S,
         )
-        s = res.summary
-        row.update({k: s.get(k) for k in FIELDS if k in s})
-        arrivals = dict(zip(s["gauges_m"], s["front_arrival_s"], strict=True))
-        peaks = dict(zip(s["gauges_m"], s["peak_depth_m"], strict=True))
-        for g in (32, 66, 90):
-            row[f"arrival_{g}_s"] = arrivals.get(float(g))
-            row[f"peak_{g}_m"] = peaks.get(float(g))
-        for a, b in ((32, 66), (66, 90)):
-            ta, tb = row[f"arrival_{a}_s"], row[f"arrival_{b}_s"]
-            row[f"speed_{a}_{b}_m_s"] = (b - a) / (tb - ta) if ta and tb and tb > ta else None
-        row["status"] = "ok"
+        row.update(summary_row(res.summary))
     except Exception as exc:  # a failed run is a row of the table
         row.update({"status": "failed", "reason": f"{type(exc).__name__}: {exc}"[:300]})
     row["wall_time_s"] = time.perf_counter() - t
     return row
+
+
+def summary_row(s: dict[str, Any]) -> dict[str, Any]:
+    """The table's columns of a finished run's summary."""
+    row: dict[str, Any] = {k: s.get(k) for k in FIELDS if k in s}
+    arrivals = dict(zip(s["gauges_m"], s["front_arrival_s"], strict=True))
+    peaks = dict(zip(s["gauges_m"], s["peak_depth_m"], strict=True))
+    for g in (32, 66, 90):
+        row[f"arrival_{g}_s"] = arrivals.get(float(g))
+        row[f"peak_{g}_m"] = peaks.get(float(g))
+    for a, b in ((32, 66), (66, 90)):
+        ta, tb = row[f"arrival_{a}_s"], row[f"arrival_{b}_s"]
+        row[f"speed_{a}_{b}_m_s"] = (b - a) / (tb - ta) if ta and tb and tb > ta else None
+    row["status"] = "ok"
+    return row
+
+
+def retable(paths: list[Path]) -> list[dict[str, Any]]:
+    """Rows from the ``summary.json`` of earlier runs (no runs): mu_s and mu_w read from the
+    ``scene.toml`` of each run's case."""
+    rows = []
+    for path in paths:
+        s = json.loads(path.read_text())
+        scene = tomllib.loads((path.parent / "case" / "scene.toml").read_text())
+        mu_s, mu_w = scene["model"]["mu_s"], scene["channel"]["wall_friction"]
+        rows.append(
+            {
+                "id": f"mus{mu_s:g}-muw{mu_w:g}",
+                "mu_s": mu_s,
+                "wall_friction": mu_w,
+                **summary_row(s),
+                "wall_time_s": s.get("wall_time_s"),
+            }
+        )
+    return rows
 
 
 def figure(rows: list[dict[str, Any]], path: Path, published: float) -> None:
@@ -120,25 +150,35 @@ def main() -> int:
     ap.add_argument("--wall-friction", type=float, nargs="+", default=[0.4])
     ap.add_argument("--cell-height", type=float, default=None, help="default: the scene's")
     ap.add_argument("--cell-size", type=float, default=None, help="default: the scene's")
+    ap.add_argument(
+        "--retable", type=Path, nargs="+", help="no runs: the rows of earlier runs' summary.json"
+    )
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    todo = [
-        (mu, mw, args.cell_height, args.cell_size, out)
-        for mw in args.wall_friction
-        for mu in args.mu_s
-    ]
-    rows = run_rows(
-        one,
-        todo,
-        out / "flume-calibration.csv",
-        FIELDS,
-        args.jobs,
-        lambda row: (
-            f"{row['id']}: {row['status']} front {row.get('front_speed_m_s')} m/s "
-            f"runout {row.get('runout_m')} m"
-        ),
-    )
+    if args.retable:
+        rows = sorted(retable(args.retable), key=lambda r: (r["wall_friction"], r["mu_s"]))
+        with (out / "flume-calibration.csv").open("w", newline="") as f:
+            writer = csv.DictWriter(f, FIELDS, extrasaction="ignore")
+            writer.writeheader()
+            writer.writerows(rows)
+    else:
+        todo = [
+            (mu, mw, args.cell_height, args.cell_size, out)
+            for mw in args.wall_friction
+            for mu in args.mu_s
+        ]
+        rows = run_rows(
+            one,
+            todo,
+            out / "flume-calibration.csv",
+            FIELDS,
+            args.jobs,
+            lambda row: (
+                f"{row['id']}: {row['status']} front {row.get('front_speed_m_s')} m/s "
+                f"runout {row.get('runout_m')} m"
+            ),
+        )
     sys.path.insert(0, str(REPO / "pylib"))
     from fricoll.foam.flume import PUBLISHED_FRONT_SPEED
 
