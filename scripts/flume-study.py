@@ -12,8 +12,8 @@ Writes ``DIR/flume-calibration.csv`` (one row per run: the front's arrival at th
 front speed between them, the peak depths, the runout and the deposit on the pad, the mass
 change, the cost) and ``DIR/flume-calibration.png`` (front speed against mu_s, with the
 published ~10 m/s), and prints a markdown table. ``--retable`` makes no runs: the same from
-the ``summary.json`` of earlier runs (``fricoll run`` outputs with their ``case/scene.toml``). Run side by side with ``--jobs 2`` on the
-2-core project machine.
+the ``summary.json`` of earlier runs (``fricoll run`` outputs with their ``case/scene.toml``).
+Run side by side with ``--jobs 2`` on the 2-core project machine.
 """
 
 from __future__ import annotations

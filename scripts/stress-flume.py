@@ -82,6 +82,9 @@ CELL_HEIGHT = H_G / 64  #: [m], the shipped bed cells' height (the scene's defau
 BASE_ALONG = 20.0  #: the base's cell_size / cell_height (the shipped mesh: 10)
 NAN = re.compile(r"\bnan\b", re.IGNORECASE)
 TIMEOUT_S = 3600.0
+#: a heavy run's limit: h_g/128 with 34 correctors took 3 600 s for 7.2 of its 11.65 s with two
+#: other runs on the machine's two cores (2026-12-23), and was stopped there
+HEAVY_TIMEOUT_S = 6 * 3600.0
 #: the smallest observed order a series is extrapolated at (below it, the differences barely
 #: shrink and Richardson's correction d/(2^p - 1) is larger than the differences measured)
 MIN_ORDER = 0.5
@@ -244,7 +247,8 @@ def one(args: tuple[Spec, Path, bool]) -> dict[str, Any]:
     }
     run_dir = out / "runs" / spec.id
     mark = busy_cpu()
-    res, failure = attempt(data, run_dir, TIMEOUT_S, log_facts)
+    limit = HEAVY_TIMEOUT_S if spec.heavy else TIMEOUT_S
+    res, failure = attempt(data, run_dir, limit, log_facts)
     row.update(failure)
     if res is not None:
         s = res.summary
