@@ -17,7 +17,8 @@ base:
   Richardson's extrapolation over each series of three. Every run takes the pressure
   correctors of fricoll.foam.flume.pressure_correctors (16 on the base, 4 on h_g/32, 68 on
   h_g/128, 24 on 1.04 m, 8 on 0.26 m); h_g/128 is not in the default sweep (``--only``: at
-  68 correctors an estimated 3 s per step);
+  68 correctors an estimated 3 s per step), nor ``mesh-height-hg128-to-90m``, h_g/128 with
+  half the rule's correctors up to 11.65 s, past the last gauge (1.5 h on a shared machine);
 * time step: ``[scenario] max_courant`` 0.25 and 0.9 (the base 0.5; the rule gives them 8 and
   24 correctors);
 * the pressure correctors (``[scenario] pressure_correctors``): half and twice the rule's:
