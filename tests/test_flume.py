@@ -228,20 +228,22 @@ def test_scene_sets_the_correctors_and_a_run_slower_than_the_rule_warns() -> Non
     collapse["scenario"]["pressure_correctors"] = 8
     with pytest.raises(SceneError, match=r"pressure_correctors.*only with kind = 'flume'"):
         parse_scene(collapse, source="c.toml")
-    plan = plan_flume(load_scene(SCENE))  # 8 correctors for 0.5 x 0.26 m / 35 m/s = 3.7 ms
+    shipped = load_scene(SCENE)
+    plan = plan_flume(shipped)  # 8 correctors for 0.5 x 0.26 m / 35 m/s = 3.7 ms
     expected = 0.5 * plan.cell_size / 35.0
-    as_planned = corrector_check(plan, 0.5, 5000, 5000 * expected, False)
+    as_planned = corrector_check(plan, shipped, 5000, 5000 * expected)
     assert as_planned["warnings"] == []
     assert as_planned["pressure_correctors_for_mean_step"] == plan.correctors
     assert as_planned["time_step_expected_s"] == pytest.approx(expected)
-    slow_air = corrector_check(plan, 0.5, 1000, 1000 * 2.5 * expected, False)
+    slow_air = corrector_check(plan, shipped, 1000, 1000 * 2.5 * expected)
     assert slow_air["pressure_correctors_for_mean_step"] == 4 * round(2.5 * expected / 1.8e-3)
     (warning,) = slow_air["warnings"]
+    set_by_hand = shipped.with_values({"scenario.pressure_correctors": plan.correctors})
     assert "pressure_correctors = 20" in warning and "8 correctors" in warning
-    assert corrector_check(plan, 0.5, 1000, 1000 * 2.5 * expected, True)["warnings"] == []
+    assert corrector_check(plan, set_by_hand, 1000, 1000 * 2.5 * expected)["warnings"] == []
     # within STEP_SLACK (1.25) of the expected step: no warning; past it: the rule's 12
-    assert corrector_check(plan, 0.5, 1000, 1000 * 1.2 * expected, False)["warnings"] == []
-    assert "= 12 " in corrector_check(plan, 0.5, 1000, 1000 * 1.3 * expected, False)["warnings"][0]
+    assert corrector_check(plan, shipped, 1000, 1000 * 1.2 * expected)["warnings"] == []
+    assert "= 12 " in corrector_check(plan, shipped, 1000, 1000 * 1.3 * expected)["warnings"][0]
 
 
 def test_gauge_depth_is_the_layer_on_the_bed_not_the_spray_above() -> None:

@@ -281,19 +281,21 @@ def correctors_for_step(dt: float, cell_height: float, release_thickness: float)
     return CORRECTORS * max(1, math.floor(dt * r2 / STEP_PER_CORRECTORS + 0.5))
 
 
-def corrector_check(
-    plan: FlumePlan, max_courant: float, steps: int, simulated: float, chosen: bool
-) -> dict[str, Any]:
+def corrector_check(plan: FlumePlan, scene: Scene, steps: int, simulated: float) -> dict[str, Any]:
     """The time step the corrector rule assumed against the one the run took: the summary's
     ``time_step_expected_s`` (``expected_time_step``), ``time_step_mean_s`` (simulated time
     over steps), ``pressure_correctors_for_mean_step`` (the rule at the mean step), and
     ``warnings``: one when the mean step was more than STEP_SLACK x the expected one and the
     rule at it asks for more correctors than the run had (its air slower than COURANT_SPEED;
-    not when the scene set ``pressure_correctors`` itself, ``chosen``)."""
-    expected = expected_time_step(plan.cell_size, max_courant)
+    not when the scene set ``pressure_correctors`` itself). The rule is applied to the same
+    cell_height as in ``plan_flume`` (the scene's, not the meshed rows[0])."""
+    sc = scene.scenario
+    assert sc.cell_height is not None
+    expected = expected_time_step(plan.cell_size, courant_limit(scene))
     mean = simulated / steps if steps > 0 else 0.0
-    needed = correctors_for_step(mean, float(plan.rows[0]), plan.release_thickness)
+    needed = correctors_for_step(mean, sc.cell_height, plan.release_thickness)
     warnings = []
+    chosen = sc.pressure_correctors is not None
     if not chosen and mean > STEP_SLACK * expected and needed > plan.correctors:
         warnings.append(
             f"the mean time step {1e3 * mean:.3g} ms was {mean / expected:.2g} x the "
@@ -761,13 +763,7 @@ def evaluate_flume(
         "shear_rate_floor_1_s": plan.shear_rate_floor,
         "pressure_floor_Pa": plan.pressure_floor,
         "pressure_correctors": plan.correctors,
-        **corrector_check(
-            plan,
-            courant_limit(scene),
-            monitor.steps,
-            monitor.times[-1],
-            scene.scenario.pressure_correctors is not None,
-        ),
+        **corrector_check(plan, scene, monitor.steps, monitor.times[-1]),
     }
     x_front = plan.polyline_distance(s_front)
     front = {"t_s": times, "x_front_m": np.asarray(x_front, dtype=float)}
