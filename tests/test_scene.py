@@ -278,6 +278,16 @@ def test_integer_too_large_for_a_float() -> None:
     assert "[channel] depth" in p and "finite" in p and "too large" in p
 
 
+def test_integer_too_large_for_a_float_in_a_list_is_a_scene_error() -> None:
+    """In the lists of numbers too (found by tests/test_scene_fuzz.py: OverflowError)."""
+    flume = tomllib.loads((SCENES / "usgs-flume.toml").read_text())
+    flume["scenario"]["gauges"] = [32.0, 10**400]
+    with pytest.raises(SceneError, match=r"\[scenario\] gauges = .*increasing finite numbers"):
+        parse_scene(flume, source="s.toml")
+    p = one(with_("channel", section=[[0.0, 1.0], [1.0, 10**400], [2.0, 1.0]]))
+    assert "[channel] section" in p and "finite" in p
+
+
 # --- ranges and physics -----------------------------------------------------------------------
 @pytest.mark.parametrize(
     ("table", "key", "value", "allowed", "reason"),

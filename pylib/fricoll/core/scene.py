@@ -358,13 +358,22 @@ def _column_bound_check(v: float) -> tuple[str, str] | None:
     )
 
 
+def _finite_number(x: Any) -> bool:
+    """A TOML number (not a bool) that is a finite float; an integer too large for a float
+    (10**400) is not one (math.isfinite would raise OverflowError on it)."""
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        return False
+    try:
+        return math.isfinite(float(x))
+    except OverflowError:
+        return False
+
+
 def _gauges_check(v: list[Any]) -> tuple[str, str] | None:
     """Flume gauges: 1 to 100 increasing distances from the gate (m)."""
     ok = (
         1 <= len(v) <= 100
-        and all(
-            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v
-        )
+        and all(_finite_number(x) for x in v)
         and all(b > a for a, b in itertools.pairwise(v))
     )
     if ok:
@@ -417,12 +426,7 @@ def _points_check(v: list[Any]) -> tuple[str, str] | None:
         len(v) >= 3
         and len(v) <= 10000
         and all(
-            isinstance(p, list | tuple)
-            and len(p) == 2
-            and all(
-                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
-                for x in p
-            )
+            isinstance(p, list | tuple) and len(p) == 2 and all(_finite_number(x) for x in p)
             for p in v
         )
     )
