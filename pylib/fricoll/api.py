@@ -173,6 +173,7 @@ def run(
     env: Any = None,
     notify: Callable[[str], None] | None = None,
     parallel: int = 1,
+    resume: bool = False,
 ) -> Result:
     """Run ``scene`` (default: the embedded scene) with OpenFOAM; results in ``out``
     (default ``fricoll-out/<scene name>``). Raises SolverError with the kept case on failure.
@@ -181,7 +182,10 @@ def run(
     (:mod:`fricoll.foam.section`: ``section.csv``, ``section.png``), any other as the 1-D
     column (``profile.csv``, ``profile.png``). ``owner``: as root, the user (name or uid) the
     results are handed to (default: the ``sudo`` caller, else root). ``timeout_s``: wall-clock
-    limit of the solver [s]. ``parallel``: MPI processes of a cross-section's solver.
+    limit of the solver [s]. ``parallel``: MPI processes of a cross-section's or scenario's
+    solver. ``resume``: an interFoam scenario continues the newest run of the same case kept
+    under ``out/failed/`` from its last complete frame (:mod:`fricoll.foam.restart`); the kept
+    run stays where it is.
     """
     from fricoll.foam.environment import find_openfoam
 
@@ -199,6 +203,11 @@ def run(
         raise ValueError(
             f"parallel = {parallel}: allowed 1 for a 1-D column (its {sc.mesh.cells} cells solve "
             "in a fraction of a second; --parallel is for cross-sections: [channel] width)"
+        )
+    if resume and not sc.scenario.active:
+        raise ValueError(
+            "resume: allowed only for the interFoam scenarios ([scenario] kind uniform, "
+            "collapse or flume); a steady run has no frames to continue from"
         )
     out_path = Path(out) if out is not None else Path("fricoll-out") / sc.name
     env = env or find_openfoam()
@@ -226,7 +235,7 @@ def run(
         try:
             job = _Job(
                 sc, case, env, results, out_path, copy, collect, progress, plot, vtk,
-                timeout_s, notify, parallel,
+                timeout_s, notify, parallel, _resume(results) if resume else None,
             )  # fmt: skip
             if sc.scenario.active:
                 summary = _run_scenario(job)
@@ -281,6 +290,7 @@ class _Job:
     timeout_s: float | None
     notify: Callable[[str], None] | None
     parallel: int
+    resume: Any = None  #: fricoll.foam.restart.Resume of a resumed scenario run
 
     def solve_options(self, preload: Callable[[], None] | None) -> dict[str, Any]:
         """The keyword arguments every case kind's ``run_*`` takes."""
@@ -350,7 +360,7 @@ def _run_scenario(job: _Job) -> dict[str, Any]:
     from fricoll.foam.surge import deposit_csv, history_csv, run_uniform
 
     preload = _start_preload if job.plot else None
-    surge = run_uniform(job.sc, job.case, job.env, **job.solve_options(preload))
+    surge = run_uniform(job.sc, job.case, job.env, resume=job.resume, **job.solve_options(preload))
     summary = job.summary(surge.summary)
     job.results.write("profile.csv", profile_csv(surge.profile))
     job.results.write("history.csv", history_csv(surge.history))
@@ -376,7 +386,10 @@ def _run_transient(job: _Job) -> dict[str, Any]:
     run_kind: Callable[..., Any] = collapse.run_collapse if is_collapse else flume.run_flume
     figure: Any = collapse_figure if is_collapse else flume_figure
     preload = _start_preload if job.plot else None
-    run = run_kind(job.sc, job.case, job.env, parallel=job.parallel, **job.solve_options(preload))
+    run = run_kind(
+        job.sc, job.case, job.env, parallel=job.parallel, resume=job.resume,
+        **job.solve_options(preload),
+    )  # fmt: skip
     summary = job.summary(run.summary)
     job.results.write("front.csv", csv_bytes(run.front))
     job.results.write("deposit.csv", csv_bytes(run.deposit))
@@ -420,6 +433,17 @@ def _preload_figures() -> None:
         import fricoll.post.plots  # noqa: F401
 
 
+def _resume(results: ResultsDir) -> Any:
+    """The kept cases under ``out/failed/`` a resumed run may continue, newest first, and the
+    owners their files may have."""
+    import os
+
+    from fricoll.foam.restart import Resume, kept_cases
+
+    owners = {0, os.geteuid()} | ({results.owner[0]} if results.owner else set())
+    return Resume(tuple(kept_cases(results.out / "failed")), frozenset(owners))
+
+
 def _say(notify: Callable[[str], None] | None, message: str) -> None:
     if notify is not None:
         notify(message)
@@ -455,6 +479,7 @@ def run_scene(
     vtk: bool = False,
     owner: str | None = None,
     parallel: int = 1,
+    resume: bool = False,
 ) -> dict[str, Any]:
     """:func:`run`, returning the summary dict (what ``fricoll run`` writes to summary.json)."""
     return run(
@@ -467,4 +492,5 @@ def run_scene(
         vtk=vtk,
         owner=owner,
         parallel=parallel,
+        resume=resume,
     ).summary

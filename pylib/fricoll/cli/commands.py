@@ -35,6 +35,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         owner=args.owner,
         notify=lambda msg: print(f"fricoll: {msg}", file=sys.stderr),
         parallel=args.parallel,
+        resume=args.resume,
     )
     summary = result.summary
     if args.json:
@@ -179,7 +180,13 @@ def add_commands(sub: argparse._SubParsersAction, argv: list[str] | None = None)
         type=int,
         default=1,
         metavar="N",
-        help="cross-sections: decomposePar, mpirun -np N simpleFoam, reconstructPar",
+        help="cross-sections and scenarios: decomposePar, mpirun -np N, reconstructPar",
+    )
+    r.add_argument(
+        "--resume",
+        action="store_true",
+        help="scenarios: continue the newest stopped run of this case kept under "
+        "OUT/failed/ from its last written frame",
     )
     r.set_defaults(func=cmd_run)
 

@@ -46,6 +46,7 @@ from fricoll.foam.interfoam import (
     run_summary,
     sidewall_numbers,
 )
+from fricoll.foam.restart import Resume
 from fricoll.foam.runner import finish_case, run_app
 from fricoll.foam.surge import AIR_DENSITY, AIR_VISCOSITY
 
@@ -443,6 +444,7 @@ def run_collapse(
     collect: Callable[[Path], Path] | None = None,
     on_solve: Callable[[], None] | None = None,
     parallel: int = 1,
+    resume: Resume | None = None,
 ) -> CollapseRun:
     """Write, run and evaluate the collapse of ``scene`` (on ``parallel`` processes: strips
     along the bed); SolverError keeps the case."""
@@ -480,6 +482,7 @@ def run_collapse(
         timeout_s=timeout_s,
         notify=notify,
         on_solve=on_solve,
+        resume=resume,
         parallel=parallel,
     )
     check_bounded(monitor, solve, case)

@@ -41,17 +41,25 @@ def function_object_rows(case: Path, name: str, file: str) -> tuple[np.ndarray, 
     """The rows (first column the time) a function object ``name`` wrote into ``file`` over
     every start of the run: ``postProcessing/<name>/<start time>/<file>``, one folder per start
     (``0`` first, then one per restart from a written time, as ``startFrom latestTime`` gives).
-    Joined in time: a later start's rows replace an earlier start's from its own first time
-    on (the run that was stopped may have gone past the time it was restarted from). Returns
+    Joined in time at each start time (the folder's name): the earlier starts' rows up to it,
+    the later start's after it (the run that was stopped may have gone past the time it was
+    restarted from, and a restart's steps land on other times than the first run's). Returns
     (the rows, the files read); raises FricollError when there is none or the columns differ.
     """
     root = case / "postProcessing" / name
-    files = [d / file for _, d in time_dirs(root) if (d / file).is_file()] if root.is_dir() else []
+    starts = (
+        [(t, d / file) for t, d in time_dirs(root) if (d / file).is_file()] if root.is_dir() else []
+    )
+    files = [f for _, f in starts]
     if not files:
         raise FricollError(f"{root}/<start time>/{file}: missing (the {name} wrote nothing)")
     parts: list[np.ndarray] = []
-    for path in files:
+    for start, path in starts:
         data = np.loadtxt(path, comments="#", ndmin=2)
+        if parts:  # the restart's rows from its start time on, the earlier rows up to it
+            cut = start * (1 + 1e-12)
+            data = data[data[:, 0] > cut] if data.size else data
+            parts = [q[q[:, 0] <= cut] for q in parts]
         if not data.size:
             continue
         if parts and data.shape[1] != parts[0].shape[1]:
@@ -59,7 +67,6 @@ def function_object_rows(case: Path, name: str, file: str) -> tuple[np.ndarray, 
                 f"{path}: {data.shape[1]} columns, {files[0]} has {parts[0].shape[1]} "
                 "(the function object changed between restarts)"
             )
-        parts = [q[q[:, 0] < data[0, 0]] for q in parts]
         parts.append(data)
     if not parts:
         return np.empty((0, 0)), files

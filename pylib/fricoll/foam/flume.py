@@ -63,6 +63,7 @@ from fricoll.foam.interfoam import (
     run_summary,
     sidewall_numbers,
 )
+from fricoll.foam.restart import Resume
 from fricoll.foam.runner import finish_case, run_app
 from fricoll.foam.surge import AIR_DENSITY, AIR_VISCOSITY
 
@@ -826,6 +827,7 @@ def run_flume(
     collect: Callable[[Path], Path] | None = None,
     on_solve: Callable[[], None] | None = None,
     parallel: int = 1,
+    resume: Resume | None = None,
 ) -> FlumeRun:
     """Write, run and evaluate the flume surge of ``scene`` (on ``parallel`` processes: strips
     along x); SolverError keeps the case."""
@@ -861,6 +863,7 @@ def run_flume(
         timeout_s=timeout_s,
         notify=notify,
         on_solve=on_solve,
+        resume=resume,
         parallel=parallel,
         before_fields=("topoSet",),
     )

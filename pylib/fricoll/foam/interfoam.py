@@ -9,6 +9,7 @@ the CSV writer of the scenario outputs.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import re
 import shutil
@@ -28,6 +29,7 @@ from fricoll.core.scene import Scene
 from fricoll.foam.case import CodedSource, foam_header, write_case
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.library_cache import ensure_library
+from fricoll.foam.restart import Restart, Resume, bring_in, choose, replay
 from fricoll.foam.runner import AppRun, run_app, run_solver
 
 #: a finished run is refused when alpha leaves [0, 1] by more than this, or when its Courant
@@ -63,6 +65,7 @@ class InterMonitor:
     blow_up_factor: float = BLOW_UP_FACTOR  #: |q| above this x q_theory: diverged
     courant_limit: float = 0.0  #: interFoam's maxCo of the run (0: not known)
     scale_name: str = "the theory's"  #: what q_theory is, in the message
+    restart: Restart | None = None  #: where a resumed run continued from (--resume)
 
     def __call__(self, line: str) -> str | None:
         if (m := _TIME.match(line)) is not None:
@@ -161,12 +164,18 @@ def run_interfoam(
     on_solve: Callable[[], None] | None = None,
     parallel: int = 1,
     before_fields: tuple[str, ...] = (),
+    resume: Resume | None = None,
 ) -> tuple[AppRun, bool]:
     """From a written case to a solved one: the library (compiled, when missing, by one
     simpleFoam iteration of ``compile_case(tmp)``, a steady column of the same code), ``0/``
     from ``0.orig/``, the case handed over, blockMesh, setFields and interFoam (on ``parallel``
     processes when the case has its decomposeParDict); SolverError when it stopped before the
     monitor's end time; ``before_fields``: applications run between blockMesh and setFields.
+
+    ``resume``: continue the newest kept case of the same scene from its last complete frame
+    (fricoll.foam.restart: checked, brought in before the hand-over, its logs replayed into
+    the monitor; no setFields, ``startFrom latestTime``). A parallel run that stops is
+    reconstructed (its written frames) before the error goes on, so that it can be resumed.
     Returns the solver's run and whether this call compiled."""
     t = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="fricoll-column-") as tmp:
@@ -174,16 +183,28 @@ def run_interfoam(
         compiled = ensure_library(env, code, case, notify=notify, compile_from=column)
     timings["library_s"] = time.perf_counter() - t
     shutil.copytree(case / "0.orig", case / "0")  # Allrun's restore0Dir, before the hand-over
+    if resume is not None:
+        t = time.perf_counter()
+        monitor.restart = _bring_in(case, resume, notify)
+        timings["resume_s"] = time.perf_counter() - t
     env.hand_over(case)
     if on_solve is not None:
         on_solve()
     timings["blockMesh_s"] = run_app(env, "blockMesh", case).wall_time_s
     for app in before_fields:  # e.g. topoSet: the sets setFields fills
         timings[f"{app}_s"] = run_app(env, app, case).wall_time_s
-    timings["setFields_s"] = run_app(env, "setFields", case).wall_time_s
+    if monitor.restart is None:
+        timings["setFields_s"] = run_app(env, "setFields", case).wall_time_s
+    else:
+        replay(monitor, case, monitor.restart.logs)
     monitor.bar = progress_bar(label, monitor.end_time) if progress else None
     try:
         solve = run_solver(env, "interFoam", case, parallel, monitor, timeout_s, timings)
+    except BaseException:
+        if parallel > 1:  # the frames out of processor*/, for --resume
+            with contextlib.suppress(Exception):
+                run_app(env, "reconstructPar", case)
+        raise
     finally:
         if monitor.bar is not None:
             monitor.bar.close()
@@ -201,6 +222,22 @@ def run_interfoam(
     return solve, compiled
 
 
+def _bring_in(case: Path, resume: Resume, notify: Callable[[str], None] | None) -> Restart:
+    """The kept frames into the written ``case`` (root's, not yet handed over), which then
+    starts from its latest time."""
+    control = case / "system" / "controlDict"
+    text = control.read_text()
+    control.write_text(re.sub(r"^startFrom\s+\w+\s*;", "startFrom       latestTime;", text,
+                              count=1, flags=re.M))  # fmt: skip
+    restart = choose(resume.candidates, case, notify)
+    skipped = bring_in(restart, case, set(resume.allowed_uids))
+    if notify is not None:
+        for entry in skipped:
+            notify(f"--resume: not copied from the kept case: {entry}")
+        notify(f"--resume: continuing the run kept at {restart.kept} from t = {restart.time:g} s")
+    return restart
+
+
 def common_summary(scene: Scene, kind: str, monitor: InterMonitor, cells: int) -> dict[str, Any]:
     """The summary keys of every scenario kind, from its monitor."""
     v0, v1 = monitor.volumes[0], monitor.volumes[-1]
@@ -216,6 +253,8 @@ def common_summary(scene: Scene, kind: str, monitor: InterMonitor, cells: int) -
         "alpha_min": monitor.alpha_min,
         "alpha_max": monitor.alpha_max,
         "cells": cells,
+        "resumed_from_s": None if monitor.restart is None else monitor.restart.time,
+        "resumed_from_case": None if monitor.restart is None else str(monitor.restart.kept),
     }
 
 

@@ -42,6 +42,7 @@ from fricoll.foam.interfoam import (
     run_interfoam,
     run_summary,
 )
+from fricoll.foam.restart import Resume
 from fricoll.foam.runner import finish_case
 
 #: air above the suspension [kg/m^3, Pa s]; in a scene of scaled units (SedFoam's rho_p = 1)
@@ -216,6 +217,7 @@ def run_uniform(
     notify: Callable[[str], None] | None = None,
     collect: Callable[[Path], Path] | None = None,
     on_solve: Callable[[], None] | None = None,
+    resume: Resume | None = None,
 ) -> SurgeRun:
     """Write, run and evaluate the uniform scenario of ``scene``; SolverError keeps the case."""
     timings: dict[str, float] = {}
@@ -243,6 +245,7 @@ def run_uniform(
         timeout_s=timeout_s,
         notify=notify,
         on_solve=on_solve,
+        resume=resume,
     )
     check_settled(monitor, solve, case)
     local, _ = finish_case(env, case, False, collect, timings)

@@ -1,0 +1,276 @@
+"""``fricoll run --resume``: a stopped interFoam scenario continued from its last written frame
+(fricoll.foam.restart). Unit tests of the checks need no OpenFOAM; the runs stop a real small
+flume with SIGTERM and resume it, serial and on two processes."""
+
+from __future__ import annotations
+
+import json
+import re
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fricoll import run
+from fricoll.base.errors import FricollError
+from fricoll.core.scene import parse_scene, scene_to_toml
+from fricoll.foam.environment import FoamEnvironment
+from fricoll.foam.flume import plan_flume, write_flume_case
+from fricoll.foam.restart import (
+    IncompleteFrame,
+    UnsafeFrame,
+    allowed_types,
+    case_difference,
+    check_data,
+    cut_log,
+    kept_logs,
+    plan_restart,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+SCENE = REPO / "scenes" / "usgs-flume.toml"
+END = "// ************************************************************************* //\n"
+TYPES = frozenset({"calculated", "empty", "noSlip", "zeroGradient"})
+
+
+def _small(name: str, **scenario: object) -> dict:
+    """The short flume of tests/test_flume.py (14 m at 31 deg onto 20 m of pad, 2.5 s)."""
+    d = tomllib.loads(SCENE.read_text())
+    d["name"] = name
+    d["scenario"].update(
+        {"channel_length": 14.0, "pad_length": 20.0, "gauges": [4.0, 9.0],
+         "cell_height": 0.05, "cell_size": 0.25, "end_time": 2.5, **scenario}
+    )  # fmt: skip
+    return d
+
+
+def _field(values: np.ndarray, patch_type: str = "noSlip", extra: str = "") -> bytes:
+    """A binary volScalarField as interFoam writes it (header, a binary list, patches)."""
+    head = (
+        "FoamFile\n{\n    version     2.0;\n    format      binary;\n"
+        "    class       volScalarField;\n    object      alpha.suspension;\n}\n"
+        f"{extra}dimensions      [0 0 0 0 0 0 0];\n\n"
+        f"internalField   nonuniform List<scalar> \n{values.size}\n("
+    ).encode()
+    tail = (
+        ")\n;\n\nboundaryField\n{\n    bed\n    {\n"
+        f"        type            {patch_type};\n    }}\n    frontAndBack\n    {{\n"
+        f"        type            empty;\n    }}\n}}\n\n\n{END}"
+    ).encode()
+    return head + values.astype("<f8").tobytes() + tail
+
+
+def test_a_binary_field_as_interfoam_writes_it_passes_even_with_hash_bytes_in_its_data() -> None:
+    v = np.frombuffer(b"#$code##" * 4, dtype="<f8").copy()  # the text rules skip the lists
+    check_data(_field(v), "U", TYPES)
+    check_data(b"FoamFile\n{\n    format ascii;\n}\nvalue 1.25;\nname \"1.25\";\n" + END.encode(),
+               "uniform/time", TYPES)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("extra", "patch", "words"),
+    [
+        ('#codeStream\n{\n    code #{ system("id"); #};\n}\n', "noSlip", "a directive"),
+        ('#include "/etc/passwd"\n', "noSlip", "a directive"),
+        ("value $internalField;\n", "noSlip", "$variable"),
+        ("", "codedFixedValue", "codedFixedValue"),
+        ('codeInclude "x";\n', "noSlip", "'codeInclude'"),
+        ("", "uniformFixedValue", "patch type uniformFixedValue: allowed only"),
+    ],
+)
+def test_a_frame_with_code_or_a_foreign_patch_is_refused(extra: str, patch: str, words: str):
+    with pytest.raises(UnsafeFrame, match=re.escape(words)):
+        check_data(_field(np.ones(3), patch, extra), "5/U", TYPES)
+
+
+def test_a_frame_cut_short_by_a_kill_is_incomplete_not_unsafe() -> None:
+    whole = _field(np.arange(100.0))
+    with pytest.raises(IncompleteFrame, match="binary list of 100 ends early"):
+        check_data(whole[:300], "5/U", TYPES)
+    with pytest.raises(IncompleteFrame, match="closing line"):
+        check_data(whole[: -len(END)], "5/U", TYPES)
+
+
+LOG = """Courant Number mean: 0.1 max: 0.4
+deltaT = 0.1
+Time = 0.1
+
+fricoll: time 0.1 discharge 1 volume 2 alpha 0 1
+Courant Number mean: 0.1 max: 0.45
+deltaT = 0.1
+Time = 0.2
+
+fricoll: time 0.2 discharge 1 volume 2 alpha 0 1
+Courant Number mean: 0.1 max: 0.9
+deltaT = 0.1
+Time = 0.3
+
+fricoll: time 0.3 discharge 1 volume 2 alpha 0 1
+"""
+
+
+def test_the_kept_log_is_cut_before_the_first_step_past_the_frame() -> None:
+    cut = cut_log(LOG, 0.2)
+    assert cut.endswith("fricoll: time 0.2 discharge 1 volume 2 alpha 0 1\n")
+    assert "max: 0.9" not in cut and cut.count("Time = ") == 2  # the step after 0.2 is redone
+    assert cut_log(LOG, 0.3) == LOG
+
+
+def test_kept_logs_come_oldest_first(tmp_path: Path) -> None:
+    for name in ("log.interFoam", "log.interFoam.1", "log.interFoam.0", "log.interFoam.x"):
+        (tmp_path / name).write_text("")
+    assert kept_logs(tmp_path) == ("log.interFoam.0", "log.interFoam.1", "log.interFoam")
+
+
+def test_only_the_same_case_is_resumed_and_startfrom_may_differ(tmp_path: Path) -> None:
+    scene = parse_scene(_small("flume-resume"), source="s.toml")
+    a = write_flume_case(scene, tmp_path / "a", plan_flume(scene))
+    b = write_flume_case(scene, tmp_path / "b", plan_flume(scene))
+    control = b / "system" / "controlDict"
+    control.write_text(control.read_text().replace("startTime;", "latestTime;", 1))
+    assert case_difference(a, b) is None
+    other = parse_scene(_small("flume-resume", percolation_velocity=3.0), source="s.toml")
+    c = write_flume_case(other, tmp_path / "c", plan_flume(other))
+    assert case_difference(a, c) == "system/sceneValues differs"
+    assert {"noSlip", "calculated", "empty"} <= allowed_types(a)
+    with pytest.raises(FricollError, match=r"not the case this scene writes \(system/sceneV"):
+        plan_restart(a, c)
+    with pytest.raises(FricollError, match="wrote no complete frame after t = 0"):
+        plan_restart(a, b)
+
+
+def test_resume_is_refused_for_a_steady_run_before_anything_runs(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="resume: allowed only for the interFoam scenarios"):
+        run("glass-beads-water", tmp_path / "out", resume=True)
+    assert not (tmp_path / "out").exists()
+
+
+# -- real runs --------------------------------------------------------------------------------
+
+
+def _stopped(foam: FoamEnvironment, root: Path, name: str, parallel: int = 1) -> Path:
+    """Run the small flume ``name`` with ``fricoll run`` and stop it with SIGTERM once its
+    solver is past 1.3 s (frames every 1/24 s; it stops a frame or two later); return its
+    OUT."""
+    scene, out = root / f"{name}.toml", root / "out"
+    scene.write_text(scene_to_toml(parse_scene(_small(name), source="s.toml")))
+    cmd = [sys.executable, "-m", "fricoll.cli", "run", str(scene), "--out", str(out), "--quiet",
+           "--no-plot", "--parallel", str(parallel)]  # fmt: skip
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    where = [foam.work_root / f"{name}-*/case"] if foam.work_root is not None else []
+    where.append(out / ".attempt-*/case")
+    deadline = time.monotonic() + 600
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            logs = [p for w in where for p in Path("/").glob(str(w)[1:] + "/log.interFoam")]
+            times = re.findall(r"^Time = (\S+)$", logs[0].read_text(), re.M) if logs else []
+            if times and float(times[-1]) > 1.3:
+                break
+            time.sleep(0.1)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 128 + signal.SIGTERM, err  # the shell's code of a SIGTERM
+    assert "interrupted by SIGTERM" in err and "case kept at" in err
+    return out
+
+
+def _compare(
+    resumed: dict[str, Any], whole: dict[str, Any], out: Path, whole_out: Path, serial: bool
+) -> None:
+    """A resumed run against the same scene run without a stop (serial: the frames before
+    the stop are the same to the last digit; on two processes they are not)."""
+    assert resumed["completed"] and 1.25 <= resumed["resumed_from_s"] < 1.5
+    assert whole["resumed_from_s"] is None
+    assert resumed["simulated_time_s"] == pytest.approx(2.5, rel=1e-9)
+    assert abs(resumed["mass_rel_error"]) < 1e-6
+    # interFoam's restart is not bit for bit; the surge stays within a frame of the other
+    assert resumed["time_steps"] == pytest.approx(whole["time_steps"], rel=0.02)
+    for a, b in zip(resumed["front_arrival_s"], whole["front_arrival_s"], strict=True):
+        assert abs(a - b) <= 1 / 24 + 1e-9
+    assert resumed["front_speed_m_s"] == pytest.approx(whole["front_speed_m_s"], rel=0.05)
+    assert resumed["runout_m"] == pytest.approx(whole["runout_m"], abs=0.5)
+    f1, f2 = pd.read_csv(out / "front.csv"), pd.read_csv(whole_out / "front.csv")
+    assert np.allclose(f1["t_s"], f2["t_s"], rtol=1e-9)  # every frame once, the kept ones too
+    early = f1["t_s"] <= resumed["resumed_from_s"] + 1e-9
+    if serial:
+        assert np.array_equal(f1["x_front_m"][early], f2["x_front_m"][early])
+    g1, g2 = pd.read_csv(out / "gauges.csv"), pd.read_csv(whole_out / "gauges.csv")
+    for x in g2["x_m"].unique():
+        t1, t2 = g1[g1["x_m"] == x]["t_s"].to_numpy(), g2[g2["x_m"] == x]["t_s"].to_numpy()
+        assert np.all(np.diff(t1) > 0) and t1[-1] == pytest.approx(2.5)
+        assert len(t1) == pytest.approx(len(t2), rel=0.02)
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(foam: FoamEnvironment, tmp_path_factory: pytest.TempPathFactory):
+    out = tmp_path_factory.mktemp("whole") / "out"
+    return run(_small("flume-resume-whole"), out, env=foam, plot=False).summary, out
+
+
+@pytest.mark.openfoam
+def test_a_flume_stopped_by_sigterm_resumes_to_the_uninterrupted_run(
+    foam: FoamEnvironment, tmp_path: Path, uninterrupted: tuple[dict[str, Any], Path]
+) -> None:
+    out = _stopped(foam, tmp_path, "flume-resume-serial")
+    (kept,) = (out / "failed").iterdir()
+    notes: list[str] = []
+    res = run(_small("flume-resume-serial"), out, env=foam, plot=False, resume=True,
+              notify=notes.append)  # fmt: skip
+    s = res.summary
+    assert s["resumed_from_case"] == str(kept / "case")
+    assert any(f"continuing the run kept at {kept / 'case'}" in n for n in notes)
+    _compare(s, uninterrupted[0], out, uninterrupted[1], serial=True)
+    # the earlier log is kept beside the new one, cut at the frame; the kept run untouched
+    first = (out / "case" / "log.interFoam.0").read_text()
+    last = float(re.findall(r"^Time = (\S+)$", first, re.M)[-1])
+    assert last == pytest.approx(s["resumed_from_s"], rel=1e-12)
+    assert (kept / "case" / "log.interFoam").read_text().startswith(first[:2000])
+    assert json.loads((out / "summary.json").read_text())["resumed_from_s"] == s["resumed_from_s"]
+
+
+@pytest.mark.openfoam
+def test_a_parallel_run_stopped_is_reconstructed_and_resumes_on_two_processes(
+    foam: FoamEnvironment, tmp_path: Path, uninterrupted: tuple[dict[str, Any], Path]
+) -> None:
+    out = _stopped(foam, tmp_path, "flume-resume-parallel", parallel=2)
+    (kept,) = (out / "failed").iterdir()
+    frames = [p.name for p in (kept / "case").iterdir() if re.fullmatch(r"[0-9.]+", p.name)]
+    assert "1.25" in frames  # reconstructed out of processor*/ when the run stopped
+    res = run(_small("flume-resume-parallel"), out, env=foam, plot=False, resume=True,
+              parallel=2)  # fmt: skip
+    assert res.summary["parallel"] == 2
+    _compare(res.summary, uninterrupted[0], out, uninterrupted[1], serial=False)
+
+
+@pytest.mark.openfoam
+def test_a_tampered_kept_frame_is_refused_and_nothing_of_it_runs(
+    foam: FoamEnvironment, tmp_path: Path
+) -> None:
+    """A kept frame's field given a #codeStream that would leave a mark: --resume refuses it,
+    naming the file, and no mark appears; with nothing kept it says so."""
+    name = "flume-resume-tampered"
+    with pytest.raises(FricollError, match="no kept run to continue"):
+        run(_small(name), tmp_path / "empty", env=foam, plot=False, resume=True)
+    out = _stopped(foam, tmp_path, name)
+    (kept,) = (out / "failed").iterdir()
+    mark = tmp_path / "pwned"
+    frames = sorted(
+        (float(p.name), p) for p in (kept / "case").iterdir() if re.fullmatch(r"[0-9.]+", p.name)
+    )
+    u = frames[-1][1] / "U"
+    code = f'#codeStream\n{{\n    code #{{ system("touch {mark}"); #}};\n}}\n'
+    raw = u.read_bytes()
+    u.write_bytes(raw.replace(b"dimensions", code.encode() + b"dimensions", 1))
+    with pytest.raises(UnsafeFrame, match=re.escape(f"{u}: holds a directive")):
+        run(_small(name), out, env=foam, plot=False, resume=True)
+    assert not mark.exists()
