@@ -29,7 +29,9 @@ base:
   (``correctors-*-hg32``: does the rule's 4 hold on the coarse rows?);
 * regularisation: ``[solver] regularization`` (the shear-rate floor, x sqrt(g/h_g)) 1e-5 and
   1e-2 (default 1e-4); ``[solver] viscosity_cap`` (x sqrt(g h_g^3)) 10 and 1000 (default 100);
-  ``[scenario] pressure_floor`` 1e-3 and 1e-2 x rho' g h_g (default 0).
+  ``[scenario] pressure_floor`` 1e-3 and 1e-2 x rho' g h_g (default 0);
+* the air film's drain (``[scenario] percolation_velocity``, docs/model.md section 14): 0.3 and
+  3 m/s (default 1 m/s); with ``--before-drain`` these rows run at mu_s 0.70 with the drain.
 
 The air's viscosity factor is not an axis: its trials (docs/stability.md) cut the time step
 to 1e-4 s at x 100 and let sheets of grains ride on air at x 1e4, each by hand.
@@ -164,6 +166,9 @@ def specs() -> list[Spec]:
     for r in (1e-3, 1e-2):
         s.append(Spec(f"pressure_floor-{r:g}", "pressure_floor", f"{r:g} x rho' g h_g",
                       floor_ratio=r))  # fmt: skip
+    for w in (0.3, 3.0):  # the air film's drain, a numerical device: how much does it move?
+        s.append(Spec(f"percolation-{w:g}", "percolation_velocity", f"{w:g} m/s",
+                      {"percolation_velocity": w}))  # fmt: skip
     return s
 
 
