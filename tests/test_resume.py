@@ -5,7 +5,9 @@ flume with SIGTERM and resume it, serial and on two processes."""
 from __future__ import annotations
 
 import json
+import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -25,13 +27,16 @@ from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.flume import plan_flume, write_flume_case
 from fricoll.foam.restart import (
     IncompleteFrame,
+    KeptCase,
+    Resume,
     UnsafeFrame,
     allowed_types,
     case_difference,
     check_data,
+    choose,
     cut_log,
     kept_logs,
-    plan_restart,
+    restore,
 )
 
 REPO = Path(__file__).resolve().parents[1]
@@ -123,27 +128,105 @@ def test_the_kept_log_is_cut_before_the_first_step_past_the_frame() -> None:
     assert cut_log(LOG, 0.3) == LOG
 
 
-def test_kept_logs_come_oldest_first(tmp_path: Path) -> None:
-    for name in ("log.interFoam", "log.interFoam.1", "log.interFoam.0", "log.interFoam.x"):
-        (tmp_path / name).write_text("")
-    assert kept_logs(tmp_path) == ("log.interFoam.0", "log.interFoam.1", "log.interFoam")
+def test_kept_logs_come_oldest_first() -> None:
+    names = ["log.interFoam", "log.interFoam.1", "log.interFoam.0", "log.interFoam.x", "U"]
+    assert kept_logs(names) == ("log.interFoam.0", "log.interFoam.1", "log.interFoam")
+
+
+def _kept(tmp_path: Path, scene: Any, entry: str = "20261224T010000") -> tuple[Path, Resume]:
+    """A kept flume case of ``scene`` under tmp/out/failed/<entry>/case (no OpenFOAM run:
+    written by fricoll, with hand-made frames added by the caller), and its Resume."""
+    failed = tmp_path / "out" / "failed"
+    case = write_flume_case(scene, failed / entry / "case", plan_flume(scene))
+    shutil.copytree(case / "0.orig", case / "0")
+    return case, Resume(
+        failed, os.open(failed, os.O_RDONLY | os.O_DIRECTORY), frozenset({os.geteuid()})
+    )
+
+
+def _frame(case: Path, name: str, broken: bool = False) -> None:
+    d = case / name
+    (d / "uniform").mkdir(parents=True)
+    for f in ("U", "p_rgh", "alpha.suspension", "phi"):
+        raw = _field(np.linspace(0.0, 1.0, 7), "noSlip")
+        (d / f).write_bytes(raw[: raw.index(b"\n(") + 20] if broken and f == "U" else raw)
+    (d / "uniform" / "time").write_bytes(b"FoamFile\n{\n    format ascii;\n}\nvalue " +
+                                         name.encode() + b";\n" + END.encode())  # fmt: skip
+
+
+def _fresh(tmp_path: Path, scene: Any) -> Path:
+    case = write_flume_case(scene, tmp_path / "fresh", plan_flume(scene))
+    shutil.copytree(case / "0.orig", case / "0")
+    control = case / "system" / "controlDict"
+    control.write_text(control.read_text().replace("startTime;", "latestTime;", 1))
+    return case
 
 
 def test_only_the_same_case_is_resumed_and_startfrom_may_differ(tmp_path: Path) -> None:
     scene = parse_scene(_small("flume-resume"), source="s.toml")
-    a = write_flume_case(scene, tmp_path / "a", plan_flume(scene))
-    b = write_flume_case(scene, tmp_path / "b", plan_flume(scene))
-    control = b / "system" / "controlDict"
-    control.write_text(control.read_text().replace("startTime;", "latestTime;", 1))
-    assert case_difference(a, b) is None
-    other = parse_scene(_small("flume-resume", percolation_velocity=3.0), source="s.toml")
-    c = write_flume_case(other, tmp_path / "c", plan_flume(other))
-    assert case_difference(a, c) == "system/sceneValues differs"
-    assert {"noSlip", "calculated", "empty"} <= allowed_types(a)
-    with pytest.raises(FricollError, match=r"not the case this scene writes \(system/sceneV"):
-        plan_restart(a, c)
-    with pytest.raises(FricollError, match="wrote no complete frame after t = 0"):
-        plan_restart(a, b)
+    _, resume = _kept(tmp_path, scene)
+    fresh = _fresh(tmp_path, scene)
+    kept = KeptCase(resume, "20261224T010000")
+    try:
+        assert case_difference(kept, fresh) is None
+        other = parse_scene(_small("flume-resume", percolation_velocity=3.0), source="s.toml")
+        c = write_flume_case(other, tmp_path / "c", plan_flume(other))
+        assert case_difference(kept, c) == "system/sceneValues differs"
+        assert {"noSlip", "calculated", "empty"} <= allowed_types(fresh)
+        with pytest.raises(FricollError, match=r"not the case this scene writes \(system/sceneV"):
+            restore(kept, c)
+        with pytest.raises(FricollError, match="wrote no complete frame after t = 0"):
+            restore(kept, fresh)
+    finally:
+        kept.close()
+
+
+def test_restore_takes_the_last_complete_frame_and_cuts_the_log_there(tmp_path: Path) -> None:
+    """Frames 0.1 and 0.2 whole, 0.3 cut short (a kill while writing): the run continues from
+    0.2; 0.3 is not brought in; the log is cut before the step past 0.2."""
+    scene = parse_scene(_small("flume-resume"), source="s.toml")
+    kept_case, resume = _kept(tmp_path, scene)
+    for name in ("0.1", "0.2"):
+        _frame(kept_case, name)
+    _frame(kept_case, "0.3", broken=True)
+    (kept_case / "log.interFoam").write_text(LOG)
+    (kept_case / "postProcessing" / "gauges" / "0").mkdir(parents=True)
+    (kept_case / "postProcessing" / "gauges" / "0" / "alpha.suspension").write_text("0.1 1\n")
+    fresh = _fresh(tmp_path, scene)
+    notes: list[str] = []
+    restart = choose(resume, fresh, notes.append)
+    assert restart.time == 0.2 and restart.frames == ("0.1", "0.2")
+    assert restart.kept == kept_case and restart.logs == ("log.interFoam",)
+    assert (fresh / "0.2" / "U").is_file() and not (fresh / "0.3").exists()
+    assert any("left out the frame 0.3" in n and "ends early" in n for n in notes)
+    assert (fresh / "log.interFoam.0").read_text() == cut_log(LOG, 0.2)
+    assert (fresh / "postProcessing" / "gauges" / "0" / "alpha.suspension").is_file()
+
+
+def test_restore_follows_no_link_of_the_kept_case(tmp_path: Path) -> None:
+    """Links planted in a kept case (to a secret of root's): a frame's field, the log, a whole
+    frame, the case itself. Nothing is read through them: a frame with a linked field is
+    incomplete, a linked log refused, a linked frame or case not a kept run."""
+    secret = tmp_path / "secret"
+    secret.write_text("root's secret\n")
+    scene = parse_scene(_small("flume-resume"), source="s.toml")
+    kept_case, resume = _kept(tmp_path, scene)
+    _frame(kept_case, "0.1")
+    _frame(kept_case, "0.2")
+    (kept_case / "0.2" / "phi").unlink()
+    (kept_case / "0.2" / "phi").symlink_to(secret)
+    (kept_case / "0.3").symlink_to(kept_case / "0.1")
+    (kept_case / "log.interFoam").symlink_to(secret)
+    fresh = _fresh(tmp_path, scene)
+    with pytest.raises(FricollError, match=r"log\.interFoam: not a regular file"):
+        choose(resume, fresh)
+    assert not (fresh / "0.3").exists() and not (fresh / "0.2").exists()
+    assert not [p for p in fresh.rglob("*") if p.is_file() and b"secret" in p.read_bytes()]
+    linked = tmp_path / "out" / "failed" / "20261225T000000"
+    linked.mkdir()
+    (linked / "case").symlink_to(kept_case)
+    with pytest.raises(FricollError, match=r"20261225T000000: .*not a folder"):
+        choose(resume, _fresh(tmp_path / "again", scene))
 
 
 def test_resume_is_refused_for_a_steady_run_before_anything_runs(tmp_path: Path) -> None:

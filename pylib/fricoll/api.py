@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import threading
 import time
 from collections.abc import Callable, Mapping
@@ -232,10 +233,11 @@ def run(
                     _say(notify, f"not copied out of the solver's case: {entry}")
             return copy
 
+        resumable = _resume(results) if resume else None
         try:
             job = _Job(
                 sc, case, env, results, out_path, copy, collect, progress, plot, vtk,
-                timeout_s, notify, parallel, _resume(results) if resume else None,
+                timeout_s, notify, parallel, resumable,
             )  # fmt: skip
             if sc.scenario.active:
                 summary = _run_scenario(job)
@@ -256,6 +258,8 @@ def run(
             exc.add_note(f"previous results in {out_path} unchanged")
             raise
         finally:
+            if resumable is not None and resumable.failed_fd is not None:
+                os.close(resumable.failed_fd)
             if not in_place:
                 env.discard(case)
     return Result(summary, out_path, out_path / "case", sc)
@@ -434,14 +438,12 @@ def _preload_figures() -> None:
 
 
 def _resume(results: ResultsDir) -> Any:
-    """The kept cases under ``out/failed/`` a resumed run may continue, newest first, and the
-    owners their files may have."""
-    import os
-
-    from fricoll.foam.restart import Resume, kept_cases
+    """``out/failed``, opened for a resumed run (the caller closes ``failed_fd``), and the
+    owners its kept files may have."""
+    from fricoll.foam.restart import Resume
 
     owners = {0, os.geteuid()} | ({results.owner[0]} if results.owner else set())
-    return Resume(tuple(kept_cases(results.out / "failed")), frozenset(owners))
+    return Resume(results.out / "failed", results.open_failed(), frozenset(owners))
 
 
 def _say(notify: Callable[[str], None] | None, message: str) -> None:

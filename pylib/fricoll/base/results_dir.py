@@ -304,6 +304,18 @@ class ResultsDir:
             return None
         return [n for n in new if _plain(n)], [n for n in replaced if _plain(n)]
 
+    def open_failed(self) -> int | None:
+        """``OUT/failed`` opened without following a link, for a run that resumes a kept case
+        (fricoll.foam.restart); None when there is none. The caller closes the fd."""
+        try:
+            return os.open(FAILED, _DIR_FLAGS, dir_fd=self._out_fd)
+        except (FileNotFoundError, NotADirectoryError):
+            return None
+        except OSError as exc:
+            if exc.errno == errno.ELOOP:
+                raise safefs.UnsafePath(exc.errno, f"{self.out / FAILED} is a symlink") from None
+            raise
+
     def keep_failed(self, message: str) -> Path:
         """Move the attempt to ``failed/<stamp>/`` with ``error.txt``; return its path."""
         with contextlib.suppress(OSError):  # a full disk: the attempt is still kept

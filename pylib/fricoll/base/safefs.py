@@ -217,22 +217,76 @@ def copy_tree_at(
     keep_link: KeepLink | None = None,
 ) -> list[str]:
     """:func:`copy_tree` into the new folder ``name`` of the open folder ``parent_fd``."""
-    skipped: list[str] = []
     sfd = open_dir(src)
     try:
-        st = os.fstat(sfd)
-        if st.st_uid not in allowed_uids:
-            raise UnsafePath(errno.EPERM, f"{src} is owned by uid {st.st_uid}")
-        os.mkdir(name, 0o700, dir_fd=parent_fd)
-        dfd = os.open(name, _DIR_FLAGS, dir_fd=parent_fd)
-        try:
-            _copy_fd(sfd, dfd, "", allowed_uids, owner, keep_link, skipped)
-            _finish(dfd, 0o755, owner, st)
-        finally:
-            os.close(dfd)
+        return copy_tree_fd(sfd, parent_fd, name, allowed_uids, owner, keep_link, str(src))
     finally:
         os.close(sfd)
+
+
+def copy_tree_fd(
+    sfd: int,
+    parent_fd: int,
+    name: str,
+    allowed_uids: set[int],
+    owner: tuple[int, int] | None = None,
+    keep_link: KeepLink | None = None,
+    where: str = "the source",
+) -> list[str]:
+    """:func:`copy_tree` of the open folder ``sfd`` into the new folder ``name`` of
+    ``parent_fd``; ``where`` names the source in the error of a foreign owner."""
+    skipped: list[str] = []
+    st = os.fstat(sfd)
+    if st.st_uid not in allowed_uids:
+        raise UnsafePath(errno.EPERM, f"{where} is owned by uid {st.st_uid}")
+    os.mkdir(name, 0o700, dir_fd=parent_fd)
+    dfd = os.open(name, _DIR_FLAGS, dir_fd=parent_fd)
+    try:
+        _copy_fd(sfd, dfd, "", allowed_uids, owner, keep_link, skipped)
+        _finish(dfd, 0o755, owner, st)
+    finally:
+        os.close(dfd)
     return skipped
+
+
+def open_subdir(dir_fd: int, rel: str) -> int:
+    """Open the folder ``rel`` (``a/b``) below ``dir_fd``, one component at a time without
+    following a link; UnsafePath for a symlink or a non-folder on the way."""
+    fd = os.dup(dir_fd)
+    try:
+        for part in (p for p in rel.split("/") if p):
+            if part in (".", ".."):
+                raise UnsafePath(errno.EPERM, f"{rel}: no . or .. in a walk")
+            try:
+                sub = os.open(part, _DIR_FLAGS, dir_fd=fd)
+            except OSError as exc:
+                if exc.errno in (errno.ELOOP, errno.ENOTDIR):
+                    raise UnsafePath(exc.errno, f"{rel}: {part} is not a folder") from None
+                raise
+            os.close(fd)
+            fd = sub
+        return fd
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def read_regular(dir_fd: int, rel: str, allowed_uids: set[int]) -> tuple[bytes | None, str]:
+    """The bytes of the regular file ``rel`` below ``dir_fd`` (no link followed on the way,
+    :func:`open_regular` for the file), or ``(None, reason)``."""
+    head, _, name = rel.rpartition("/")
+    try:
+        dfd = open_subdir(dir_fd, head)
+    except OSError as exc:
+        return None, str(exc) if isinstance(exc, UnsafePath) else f"cannot open: {exc.strerror}"
+    try:
+        fd, reason = open_regular(dfd, name, allowed_uids)
+    finally:
+        os.close(dfd)
+    if fd is None:
+        return None, reason
+    with os.fdopen(fd, "rb") as fh:
+        return fh.read(), ""
 
 
 def current_umask() -> int:

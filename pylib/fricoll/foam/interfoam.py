@@ -29,7 +29,7 @@ from fricoll.core.scene import Scene
 from fricoll.foam.case import CodedSource, foam_header, write_case
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.library_cache import ensure_library
-from fricoll.foam.restart import Restart, Resume, bring_in, choose, replay
+from fricoll.foam.restart import Restart, Resume, choose, replay
 from fricoll.foam.runner import AppRun, run_app, run_solver
 
 #: a finished run is refused when alpha leaves [0, 1] by more than this, or when its Courant
@@ -229,11 +229,8 @@ def _bring_in(case: Path, resume: Resume, notify: Callable[[str], None] | None) 
     text = control.read_text()
     control.write_text(re.sub(r"^startFrom\s+\w+\s*;", "startFrom       latestTime;", text,
                               count=1, flags=re.M))  # fmt: skip
-    restart = choose(resume.candidates, case, notify)
-    skipped = bring_in(restart, case, set(resume.allowed_uids))
+    restart = choose(resume, case, notify)
     if notify is not None:
-        for entry in skipped:
-            notify(f"--resume: not copied from the kept case: {entry}")
         notify(f"--resume: continuing the run kept at {restart.kept} from t = {restart.time:g} s")
     return restart
 

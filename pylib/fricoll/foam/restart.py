@@ -8,8 +8,9 @@ byte, but ``startFrom``), brings in its written frames up to the last complete o
 (``startFrom latestTime``, the time step that frame's ``uniform/time`` holds).
 
 What comes from the kept case is data, never code, and it is checked as such before the solver
-account sees it: the frames are copied without following links (``safefs.copy_tree``, files of
-the results' owner or root only) into the root-owned case before it is handed over, and every
+account sees it: the kept case is opened below ``OUT/failed`` one folder at a time without
+following a link, and read and copied relative to that fd (``safefs``: regular files of the
+results' owner or root with one link) into the root-owned case before it is handed over; every
 copied file of a frame must read as an OpenFOAM field or dictionary as interFoam writes them:
 its binary lists skipped by their lengths, the text between them without ``#`` (no
 ``#codeStream``, ``#include``, ``#calc``), without ``$`` and without any word starting with
@@ -20,23 +21,25 @@ into the monitor (time steps, Courant number, the coded source's volume), cut at
 run continues from: a run stopped and resumed reports the whole run.
 
 interFoam's restart is not bit for bit the uninterrupted run: it rebuilds its state from the
-written fields (on the small flume of tests/test_flume.py the first Courant number differs in
-the tenth digit and the discharge by 5e-5 after one step), and a surge's front amplifies
-that; docs/model.md section 14 has what a resumed run differs by.
+written fields (on the small flume of tests/test_resume.py the first Courant number differs in
+the tenth digit and the discharge by 5e-5 after one step), and a surge's front carries that
+on; docs/model.md section 13 has what a resumed run differs by.
 """
 
 from __future__ import annotations
 
-import filecmp
+import errno
+import math
 import os
 import re
+import shutil
+import stat
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from fricoll.base import safefs
 from fricoll.base.errors import FricollError
-from fricoll.foam.fields import time_dirs
 
 #: the solver's log; the earlier ones of a resumed run are ``log.interFoam.<k>``, oldest first
 SOLVER_LOG = "log.interFoam"
@@ -70,10 +73,12 @@ class IncompleteFrame(FricollError):
 
 @dataclass(frozen=True)
 class Resume:
-    """What a run resuming asks for: the kept cases to continue (newest first) and the owners
-    their files may have (root and the results' owner)."""
+    """What a run resuming asks for: ``OUT/failed`` (its path, and an fd opened without
+    following a link: every kept file is read below it the same way) and the owners the kept
+    files may have (root and the results' owner)."""
 
-    candidates: tuple[Path, ...]
+    failed: Path
+    failed_fd: int | None  #: None: OUT has no failed/
     allowed_uids: frozenset[int]
 
 
@@ -83,9 +88,76 @@ class Restart:
 
     kept: Path  #: the kept case (``OUT/failed/<stamp>/case``)
     time: float  #: the frame's time [s]
-    frames: tuple[str, ...]  #: the time folders brought in, 0 and the frames up to ``time``
+    frames: tuple[str, ...]  #: the frames brought in, up to ``time``
     logs: tuple[str, ...]  #: the kept solver logs, oldest first
     skipped: tuple[str, ...]  #: later frames left out, "name: why"
+
+
+class KeptCase:
+    """A kept case opened below ``OUT/failed`` without following any link: its folders and
+    files are listed, read and copied relative to that fd (``safefs``), never by path."""
+
+    def __init__(self, resume: Resume, entry: str):
+        assert resume.failed_fd is not None
+        self.path = resume.failed / entry / "case"
+        self.allowed = set(resume.allowed_uids)
+        self.fd = safefs.open_subdir(resume.failed_fd, f"{entry}/case")
+        if (uid := os.fstat(self.fd).st_uid) not in self.allowed:
+            os.close(self.fd)
+            raise safefs.UnsafePath(errno.EPERM, f"{self.path} is owned by uid {uid}")
+
+    def close(self) -> None:
+        os.close(self.fd)
+
+    def read(self, rel: str) -> bytes | None:
+        """The file ``rel``, None when it is missing or not a safe regular file."""
+        data, _ = safefs.read_regular(self.fd, rel, self.allowed)
+        return data
+
+    def files(self, rel: str) -> list[str]:
+        """The regular files below the folder ``rel`` (relative to the case), links skipped."""
+        try:
+            fd = safefs.open_subdir(self.fd, rel)
+        except OSError:
+            return []
+        try:
+            return [f"{rel}/{f}" for f in _files_below(fd)]
+        finally:
+            os.close(fd)
+
+    def entries(self) -> list[str]:
+        return sorted(os.listdir(self.fd))
+
+    def is_dir(self, name: str) -> bool:
+        try:
+            st = os.stat(name, dir_fd=self.fd, follow_symlinks=False)
+        except OSError:
+            return False
+        return stat.S_ISDIR(st.st_mode)
+
+    def copy(self, rel: str, dest_fd: int, name: str) -> list[str]:
+        """Copy the folder ``rel`` to the new folder ``name`` of ``dest_fd``
+        (safefs.copy_tree_fd); returns what it skipped."""
+        fd = safefs.open_subdir(self.fd, rel)
+        try:
+            return safefs.copy_tree_fd(fd, dest_fd, name, self.allowed, where=str(self.path / rel))
+        finally:
+            os.close(fd)
+
+
+def _files_below(fd: int, rel: str = "") -> list[str]:
+    out = []
+    for name in sorted(os.listdir(fd)):
+        st = os.stat(name, dir_fd=fd, follow_symlinks=False)
+        if stat.S_ISREG(st.st_mode):
+            out.append(rel + name)
+        elif stat.S_ISDIR(st.st_mode):
+            sub = safefs.open_subdir(fd, name)
+            try:
+                out += _files_below(sub, f"{rel}{name}/")
+            finally:
+                os.close(sub)
+    return out
 
 
 def allowed_types(fresh: Path) -> frozenset[str]:
@@ -132,98 +204,173 @@ def check_data(raw: bytes, where: str, types: frozenset[str]) -> None:
         raise IncompleteFrame(f"{where}: no closing line (written only in part)")
 
 
-def check_frame(frame: Path, types: frozenset[str], fields: Iterable[str] = FRAME_FIELDS) -> None:
+def check_frame(
+    frame: Path,
+    types: frozenset[str],
+    fields: Iterable[str] = FRAME_FIELDS,
+    shown: Path | None = None,
+) -> None:
     """Check every file of the time folder ``frame`` (check_data), and that it holds
-    ``fields``; raise UnsafeFrame or IncompleteFrame."""
+    ``fields``; raise UnsafeFrame or IncompleteFrame, naming the files below ``shown`` (the
+    kept frame a copy was made of) or ``frame``."""
+    named = shown or frame
     missing = [f for f in fields if not (frame / f).is_file()]
     if missing:
-        raise IncompleteFrame(f"{frame}: no {', '.join(missing)}")
+        raise IncompleteFrame(f"{named}: no {', '.join(missing)}")
     for path in sorted(p for p in frame.rglob("*") if not p.is_dir()):
+        where = named / path.relative_to(frame)
         if path.is_symlink() or not path.is_file():
-            raise UnsafeFrame(f"{path}: not a regular file")
-        check_data(path.read_bytes(), str(path), types)
+            raise UnsafeFrame(f"{where}: not a regular file")
+        check_data(path.read_bytes(), str(where), types)
 
 
-def _normalised(path: Path) -> bytes:
-    raw = path.read_bytes()
-    return _START_FROM.sub(b"startFrom latestTime;", raw) if path.name == "controlDict" else raw
+def _normalised(name: str, raw: bytes) -> bytes:
+    return _START_FROM.sub(b"startFrom latestTime;", raw) if name == "controlDict" else raw
 
 
-def case_difference(kept: Path, fresh: Path) -> str | None:
+def case_difference(kept: KeptCase, fresh: Path) -> str | None:
     """The first file of SAME_FOLDERS in which the kept case differs from the fresh one (or
     that one of them lacks), None when they are the same case."""
     for folder in SAME_FOLDERS:
         ours = sorted(
-            p.relative_to(fresh)
+            str(p.relative_to(fresh))
             for p in (fresh / folder).rglob("*")
             if p.is_file() and p.name not in FREE_FILES
         )
-        theirs_dir = kept / folder
-        theirs = (
-            sorted(
-                p.relative_to(kept)
-                for p in theirs_dir.rglob("*")
-                if p.is_file() and "polyMesh" not in p.parts and p.name not in FREE_FILES
-            )
-            if theirs_dir.is_dir()
-            else []
+        theirs = sorted(
+            f
+            for f in kept.files(folder)
+            if "/polyMesh/" not in f and f.rpartition("/")[2] not in FREE_FILES
         )
         if ours != theirs:
             extra = sorted(set(ours) ^ set(theirs))
             return f"{extra[0] if extra else folder}: in one case only"
         for rel in ours:
-            if _normalised(fresh / rel) != _normalised(kept / rel):
+            name = rel.rpartition("/")[2]
+            data = kept.read(rel)
+            if data is None or _normalised(name, (fresh / rel).read_bytes()) != _normalised(
+                name, data
+            ):
                 return f"{rel} differs"
     return None
 
 
-def kept_logs(kept: Path) -> tuple[str, ...]:
-    """The solver logs of a kept case, oldest first: ``log.interFoam.<k>``, then
-    ``log.interFoam``."""
+def kept_logs(names: Iterable[str]) -> tuple[str, ...]:
+    """The solver logs among a kept case's entries ``names``, oldest first:
+    ``log.interFoam.<k>``, then ``log.interFoam``."""
+    names = list(names)
     numbered = []
-    for p in kept.glob(SOLVER_LOG + ".*"):
-        suffix = p.name[len(SOLVER_LOG) + 1 :]
-        if suffix.isdigit() and p.is_file():
-            numbered.append((int(suffix), p.name))
+    for name in names:
+        suffix = name[len(SOLVER_LOG) + 1 :] if name.startswith(SOLVER_LOG + ".") else ""
+        if suffix.isdigit():
+            numbered.append((int(suffix), name))
     logs = [name for _, name in sorted(numbered)]
-    if (kept / SOLVER_LOG).is_file():
+    if SOLVER_LOG in names:
         logs.append(SOLVER_LOG)
     return tuple(logs)
 
 
-def plan_restart(kept: Path, fresh: Path, notify: Callable[[str], None] | None = None) -> Restart:
-    """Where the kept case ``kept`` can be continued from, checked against the freshly written
-    case ``fresh`` of the same scene; FricollError when it is another case or has no frame."""
-    if (diff := case_difference(kept, fresh)) is not None:
-        raise FricollError(
-            f"--resume: the case kept at {kept} is not the case this scene writes ({diff}): "
-            "it was run from another scene, other options or another fricoll; run the scene it "
-            "ran, or without --resume"
-        )
-    if any(kept.glob("processor*")) and not [t for t, _ in time_dirs(kept) if t > 0]:
-        raise FricollError(
-            f"--resume: the frames of the run kept at {kept} are only in its processor*/ "
-            "folders (a parallel run killed before fricoll reconstructed them): run "
-            f"reconstructPar in {kept} by hand, then --resume"
-        )
-    types = allowed_types(fresh)
-    frames = [(t, d) for t, d in time_dirs(kept) if t > 0]
-    skipped: list[str] = []
-    for t, d in reversed(frames):
+def _time_names(kept: KeptCase) -> list[tuple[float, str]]:
+    """The kept case's time folders after 0, in time order."""
+    out = []
+    for name in kept.entries():
         try:
-            check_frame(d, types)
-        except IncompleteFrame as exc:
-            skipped.append(f"{d.name}: {exc}")
+            t = float(name)
+        except ValueError:
             continue
-        names = ("0", *(x.name for s, x in frames if s <= t))
-        if notify is not None:
-            for s in skipped:
-                notify(f"--resume: left out the frame {s}")
-        return Restart(kept, t, names, kept_logs(kept), tuple(skipped))
-    raise FricollError(
-        f"--resume: the run kept at {kept} wrote no complete frame after t = 0 "
-        f"({'; '.join(skipped) or 'no time folders'}): nothing to continue from"
-    )
+        if t > 0 and math.isfinite(t) and kept.is_dir(name):
+            out.append((t, name))
+    return sorted(out)
+
+
+def restore(kept: KeptCase, case: Path, notify: Callable[[str], None] | None = None) -> Restart:
+    """Bring the kept case's frames, ``postProcessing/`` and logs into ``case`` (written
+    afresh from the same scene, root's, not yet handed over) and check the copies: the frames
+    up to the last complete one (later ones removed), the 0/ files setFields wrote, the logs
+    cut there (``log.interFoam.<k>``). FricollError when the kept case is another case or has
+    no complete frame; UnsafeFrame for a frame that holds what interFoam never writes."""
+    if (diff := case_difference(kept, case)) is not None:
+        raise FricollError(
+            f"--resume: the case kept at {kept.path} is not the case this scene writes "
+            f"({diff}): it was run from another scene, other options or another fricoll; run "
+            "the scene it ran, or without --resume"
+        )
+    frames = _time_names(kept)
+    if not frames and any(n.startswith("processor") for n in kept.entries()):
+        raise FricollError(
+            f"--resume: the frames of the run kept at {kept.path} are only in its processor*/ "
+            "folders (a parallel run killed before fricoll reconstructed them): run "
+            f"reconstructPar in {kept.path} by hand, then --resume"
+        )
+    types = allowed_types(case)
+    case_fd = safefs.open_dir(case)
+    try:
+        return _restore(kept, case, case_fd, frames, types, notify)
+    except BaseException:  # nothing of this kept case stays for the next one tried
+        for name in (*(n for _, n in frames), "postProcessing"):
+            shutil.rmtree(case / name, ignore_errors=True)
+        for log in case.glob(f"{SOLVER_LOG}.*"):
+            log.unlink()
+        raise
+    finally:
+        os.close(case_fd)
+
+
+def _restore(
+    kept: KeptCase,
+    case: Path,
+    case_fd: int,
+    frames: list[tuple[float, str]],
+    types: frozenset[str],
+    notify: Callable[[str], None] | None,
+) -> Restart:
+    """restore's copies and checks, into the open ``case_fd``."""
+    skipped = [f"{n}/{e}" for _, n in frames for e in kept.copy(n, case_fd, n)]
+    left: list[str] = []
+    restart = None
+    for t, name in reversed(frames):
+        try:
+            check_frame(case / name, types, shown=kept.path / name)
+        except IncompleteFrame as exc:
+            left.append(f"{name}: {exc}")
+            shutil.rmtree(case / name)
+            continue
+        restart = Restart(kept.path, t, tuple(n for s, n in frames if s <= t), (), ())
+        break
+    if restart is None:
+        raise FricollError(
+            f"--resume: the run kept at {kept.path} wrote no complete frame after t = 0 "
+            f"({'; '.join(left) or 'no time folders'}): nothing to continue from"
+        )
+    for rel in kept.files("0"):  # setFields' fields: the rest is the fresh 0/ already
+        if rel.count("/") != 1:
+            continue
+        data = kept.read(rel)
+        mine = case / rel
+        if data is None or (mine.is_file() and mine.read_bytes() == data):
+            continue
+        check_data(data, str(kept.path / rel), types)
+        zero = safefs.open_subdir(case_fd, "0")
+        try:
+            safefs.write_atomic(zero, rel.rpartition("/")[2], data)
+        finally:
+            os.close(zero)
+    if kept.is_dir("postProcessing"):
+        skipped += [f"postProcessing/{e}" for e in kept.copy("postProcessing", case_fd,
+                                                             "postProcessing")]  # fmt: skip
+    logs = kept_logs(kept.entries())
+    for k, name in enumerate(logs):
+        data = kept.read(name)
+        if data is None:
+            raise FricollError(f"--resume: {kept.path / name}: not a regular file")
+        text = cut_log(data.decode(errors="replace"), restart.time)
+        safefs.write_atomic(case_fd, f"{SOLVER_LOG}.{k}", text.encode())
+    if notify is not None:
+        for entry in left:
+            notify(f"--resume: left out the frame {entry}")
+        for entry in skipped:
+            notify(f"--resume: not copied from the kept case: {entry}")
+    return Restart(kept.path, restart.time, restart.frames, logs, tuple(left))
 
 
 def cut_log(text: str, time: float) -> str:
@@ -241,58 +388,6 @@ def cut_log(text: str, time: float) -> str:
     return text
 
 
-def bring_in(restart: Restart, case: Path, allowed_uids: set[int]) -> list[str]:
-    """Copy the restart's frames, ``postProcessing/`` and logs (cut at its time, renamed
-    ``log.interFoam.<k>``) into ``case`` (root's, before the hand-over), then check the copies
-    (check_frame, the frames; a 0/ file that differs from the fresh 0/ is a setFields field and
-    checked too). Returns the entries the copy skipped (links, foreign files)."""
-    types = allowed_types(case)
-    skipped: list[str] = []
-    for name in restart.frames:
-        dest = case / name
-        if name == "0":
-            src = restart.kept / "0"
-            for f in sorted(p for p in src.iterdir() if p.is_file() and not p.is_symlink()):
-                if (dest / f.name).is_file() and filecmp.cmp(f, dest / f.name, shallow=False):
-                    continue
-                _copy_file(f, dest / f.name, allowed_uids)
-                check_data((dest / f.name).read_bytes(), str(dest / f.name), types)
-            continue
-        copied = safefs.copy_tree(restart.kept / name, dest, allowed_uids)
-        skipped += [f"{name}/{s}" for s in copied]
-        check_frame(dest, types)
-    post = restart.kept / "postProcessing"
-    if post.is_dir():
-        skipped += [f"postProcessing/{s}" for s in safefs.copy_tree(post, case / "postProcessing",
-                                                                     allowed_uids)]  # fmt: skip
-    for k, name in enumerate(restart.logs):
-        text = (restart.kept / name).read_text(errors="replace")
-        fd = safefs.open_dir(case)
-        try:
-            safefs.write_atomic(fd, f"{SOLVER_LOG}.{k}", cut_log(text, restart.time).encode())
-        finally:
-            os.close(fd)
-    return skipped
-
-
-def _copy_file(src: Path, dest: Path, allowed_uids: set[int]) -> None:
-    """One regular file (no link followed, owned by ``allowed_uids``) copied over ``dest``."""
-    sfd = safefs.open_dir(src.parent)
-    try:
-        fd, why = safefs.open_regular(sfd, src.name, allowed_uids)
-    finally:
-        os.close(sfd)
-    if fd is None:
-        raise UnsafeFrame(f"{src}: {why}")
-    with os.fdopen(fd, "rb") as fh:
-        data = fh.read()
-    dfd = safefs.open_dir(dest.parent)
-    try:
-        safefs.write_atomic(dfd, dest.name, data)
-    finally:
-        os.close(dfd)
-
-
 def replay(monitor: Callable[[str], str | None], case: Path, logs: Sequence[str]) -> int:
     """Feed the earlier logs (``log.interFoam.<k>`` in ``case``, as bring_in wrote them) to the
     monitor, oldest first; FricollError if the monitor finds them diverged. Returns the lines."""
@@ -306,32 +401,36 @@ def replay(monitor: Callable[[str], str | None], case: Path, logs: Sequence[str]
     return n
 
 
-def kept_cases(failed: Path) -> list[Path]:
-    """The kept cases under ``OUT/failed`` (``<stamp>[-k]/case``), newest first."""
-    if not failed.is_dir():
+def kept_entries(resume: Resume) -> list[str]:
+    """The entries of ``OUT/failed`` (``<stamp>[-k]``), newest first."""
+    if resume.failed_fd is None:
         return []
-    found = [d / "case" for d in failed.iterdir() if (d / "case" / "system").is_dir()]
-    return sorted(found, key=lambda c: (c.parent.name.split("-")[0], c.stat().st_mtime),
-                  reverse=True)  # fmt: skip
+    return sorted(os.listdir(resume.failed_fd), reverse=True)
 
 
-def choose(
-    candidates: Sequence[Path], fresh: Path, notify: Callable[[str], None] | None = None
-) -> Restart:
-    """The newest of ``candidates`` that is this scene's case, planned (plan_restart);
-    FricollError naming why the newest was refused when none is."""
-    if not candidates:
+def choose(resume: Resume, case: Path, notify: Callable[[str], None] | None = None) -> Restart:
+    """Restore (``restore``) the newest kept case under ``OUT/failed`` that is this scene's
+    case into ``case``; FricollError naming why the newest was refused when none is."""
+    entries = kept_entries(resume)
+    if not entries:
         raise FricollError(
-            "--resume: no kept run to continue (a stopped or failed run keeps its case under "
-            "OUT/failed/<stamp>/case; this OUT has none)"
+            f"--resume: no kept run to continue in {resume.failed} (a stopped or failed run "
+            "keeps its case under OUT/failed/<stamp>/case)"
         )
     first: FricollError | None = None
-    for kept in candidates:
+    for entry in entries:
         try:
-            return plan_restart(kept, fresh, notify)
+            kept = KeptCase(resume, entry)
+        except OSError as exc:  # not a folder with a case/, a link, a foreign owner
+            first = first or FricollError(f"--resume: {resume.failed / entry}: {exc}")
+            continue
+        try:
+            return restore(kept, case, notify)
         except (UnsafeFrame, IncompleteFrame):
             raise
         except FricollError as exc:
             first = first or exc
+        finally:
+            kept.close()
     assert first is not None
     raise first
