@@ -19,6 +19,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fricoll import run
 from fricoll.base.errors import FricollError
@@ -77,6 +79,21 @@ def test_a_binary_field_as_interfoam_writes_it_passes_even_with_hash_bytes_in_it
     check_data(_field(v), "U", TYPES)
     check_data(b"FoamFile\n{\n    format ascii;\n}\nvalue 1.25;\nname \"1.25\";\n" + END.encode(),
                "uniform/time", TYPES)  # fmt: skip
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.binary(max_size=800).map(lambda b: b[: len(b) // 8 * 8]), st.integers(0, 10**6))
+def test_any_binary_payload_passes_and_a_hash_in_the_text_never_does(data: bytes, at: int):
+    """Whatever bytes a binary list holds, the text rules skip them; a '#' put anywhere in the
+    text around the list (header, patches) is always refused."""
+    raw = _field(np.frombuffer(data, dtype="<f8"))
+    check_data(raw, "U", TYPES)
+    start = raw.index(b"\n(") + 2
+    end = start + len(data)
+    text_positions = [*range(0, start - 8), *range(end + 1, len(raw) - len(END))]
+    i = text_positions[at % len(text_positions)]
+    with pytest.raises(UnsafeFrame):
+        check_data(raw[:i] + b"#" + raw[i:], "U", TYPES)
 
 
 @pytest.mark.parametrize(

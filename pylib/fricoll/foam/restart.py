@@ -56,6 +56,7 @@ FREE_FILES = frozenset({"decomposeParDict"})
 _LIST = re.compile(rb"List<(scalar|vector)>\s*(\d+)\s*\(")
 _COMPONENTS = {b"scalar": 1, b"vector": 3}
 _FORMAT = re.compile(rb"\bformat\s+(ascii|binary)\s*;")
+_NOT_TEXT = re.compile(rb"[^\t\n\v\f\r\x20-\x7e]")
 _TYPE = re.compile(r"\btype\s+([^\s;]+)\s*;")
 _CODE_WORD = re.compile(r"(?<![A-Za-z0-9_])code[A-Za-z0-9_]*")
 _START_FROM = re.compile(rb"^startFrom\s+\w+\s*;", re.M)
@@ -186,7 +187,7 @@ def check_data(raw: bytes, where: str, types: frozenset[str]) -> None:
         pos = end + 1
     text.append(raw[pos:])
     words = b"".join(text)
-    if any(b < 9 or 13 < b < 32 or b > 126 for b in words):
+    if _NOT_TEXT.search(words) is not None:
         raise UnsafeFrame(f"{where}: bytes outside an OpenFOAM field's text and binary lists")
     s = words.decode("ascii")
     for mark, why in (("#", "a directive (#include, #codeStream, #calc)"), ("$", "a $variable")):
