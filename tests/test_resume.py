@@ -281,6 +281,7 @@ def _stopped(foam: FoamEnvironment, root: Path, name: str, parallel: int = 1) ->
             proc.kill()
     assert proc.returncode == 128 + signal.SIGTERM, err  # the shell's code of a SIGTERM
     assert "interrupted by SIGTERM" in err and "case kept at" in err
+    assert "the same command with --resume" in err  # the way on, said when it stops
     return out
 
 

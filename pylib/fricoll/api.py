@@ -252,10 +252,16 @@ def run(
             results.publish()
         except BaseException as exc:
             failed = _keep_failure(results, env, case, in_place, exc)
+            hint = _resume_hint(sc, failed / "case")
             if isinstance(exc, SolverError):
-                raise exc.moved(failed / "case") from None
+                moved = exc.moved(failed / "case")
+                if hint:
+                    moved.add_note(hint)
+                raise moved from None
             exc.add_note(f"case kept at: {failed / 'case'}")
             exc.add_note(f"previous results in {out_path} unchanged")
+            if hint:
+                exc.add_note(hint)
             raise
         finally:
             if resumable is not None and resumable.failed_fd is not None:
@@ -435,6 +441,21 @@ def _preload_figures() -> None:
         import matplotlib.ticker  # noqa: F401
 
         import fricoll.post.plots  # noqa: F401
+
+
+def _resume_hint(sc: Scene, kept: Path) -> str | None:
+    """For a scenario whose kept case wrote a frame after t = 0: how to continue it."""
+    if not sc.scenario.active:
+        return None
+    with contextlib.suppress(OSError):
+        for entry in kept.iterdir():
+            with contextlib.suppress(ValueError):
+                if float(entry.name) > 0:
+                    return (
+                        "continue it from its last written frame: the same command with "
+                        "--resume (fricoll.run(..., resume=True))"
+                    )
+    return None
 
 
 def _resume(results: ResultsDir) -> Any:
