@@ -298,6 +298,8 @@ def test_small_flume_runs_bounded_and_its_gauges_see_the_surge(
     assert 0 < t1 < t2 < 2.5
     assert s["front_speed_m_s"] == pytest.approx((9.0 - 4.0) / (t2 - t1))
     assert s["time_step_mean_s"] == pytest.approx(2.5 / s["time_steps"], rel=1e-9)
+    assert s["front_body_final_m"] <= s["front_final_m"]
+    assert s["runout_body_m"] == pytest.approx(s["front_body_final_m"] - 14.0)
     assert s["time_step_expected_s"] == pytest.approx(min(0.01, 0.5 * 0.25 / 35.0))
     assert isinstance(s["warnings"], list)
     # a frictionless block from rest would be faster; the surge is slower but moving
@@ -364,7 +366,7 @@ def test_parallel_flume_gives_the_serial_surge(
 
 
 def test_front_is_the_far_edge_of_the_body_not_a_patch_ahead() -> None:
-    from fricoll.foam.flume import front_position
+    from fricoll.foam.flume import BODY_CELLS, front_position
 
     plan = plan_flume(parse_scene(_small(), source="s.toml"))
     edges = plan.column_edges()
@@ -375,6 +377,8 @@ def test_front_is_the_far_edge_of_the_body_not_a_patch_ahead() -> None:
     th[40:42] = dn  # a patch ahead
     assert front_position(th, plan, edges) == pytest.approx(edges[23])
     assert front_position(np.zeros(plan.cells_along), plan, edges) == edges[0]
+    # the body's front (runout_body_m): the thin front is not the body
+    assert front_position(th, plan, edges, BODY_CELLS) == pytest.approx(edges[20])
 
 
 def _probe_file(path: Path, times: np.ndarray, values: np.ndarray) -> None:

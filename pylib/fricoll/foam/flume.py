@@ -109,6 +109,10 @@ TRANSPOSE_TERM = False
 GROWTH = 1.2
 #: a column of cells is reached by the flow when it holds this many bed cells of suspension
 FRONT_CELLS = 0.5
+#: ... and by the surge's body when it holds this many: ahead of the body of the drained surge
+#: a tongue 0.3 to 0.8 bed cells thick runs on, at FRONT_CELLS, so that runout_m jumps with
+#: any change of the run (docs/stability.md); runout_body_m is read at this thickness
+BODY_CELLS = 2.0
 #: the front has arrived at a gauge when its depth reaches this many bed cells
 ARRIVAL_CELLS = 1.0
 #: the blow-up guard on int alpha u dA, x the released area x the frictionless speed at the break
@@ -612,11 +616,13 @@ def thickness(alpha: np.ndarray, plan: FlumePlan, index: np.ndarray) -> np.ndarr
     return (np.clip(alpha[index], 0.0, 1.0) * plan.rows[:, None]).sum(axis=0)
 
 
-def front_position(th: np.ndarray, plan: FlumePlan, edges: np.ndarray) -> float:
-    """s of the front [m]: the far edge of the run of columns, each holding FRONT_CELLS bed
+def front_position(
+    th: np.ndarray, plan: FlumePlan, edges: np.ndarray, cells: float = FRONT_CELLS
+) -> float:
+    """s of the front [m]: the far edge of the run of columns, each holding ``cells`` bed
     cells of suspension, that contains the thickest column (patches ahead of it, such as a
     dilute cloud's grains gathered at the outlet, are not the flow's front)."""
-    on = th >= FRONT_CELLS * plan.rows[0]
+    on = th >= cells * plan.rows[0]
     j = int(np.argmax(th))
     if not on[j]:
         return float(edges[0])
@@ -727,6 +733,7 @@ def evaluate_flume(
     cols = np.diff(edges)
     front_final = float(plan.polyline_distance(s_front[-1]))
     runout = front_final - plan.channel_length
+    body_final = float(plan.polyline_distance(front_position(final, plan, edges, BODY_CELLS)))
     deposit_area = float((final * cols)[on_pad].sum())
     i_tail = int(np.searchsorted(times, times[-1] * (1 - STOP_TAIL)))
     i_tail = min(i_tail, len(times) - 2) if len(times) > 1 else 0
@@ -745,6 +752,8 @@ def evaluate_flume(
         **seed_theory_needs(scene, front_speed),
         "front_speed_m_s": front_speed,
         "runout_m": runout,
+        "runout_body_m": body_final - plan.channel_length,
+        "front_body_final_m": body_final,
         "gauges_m": list(plan.gauges),
         "front_arrival_s": arrivals,
         "front_speed_between_gauges_m_s": speeds,
