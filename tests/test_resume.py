@@ -257,7 +257,7 @@ def test_resume_is_refused_for_a_steady_run_before_anything_runs(tmp_path: Path)
 
 def _stopped(foam: FoamEnvironment, root: Path, name: str, parallel: int = 1) -> Path:
     """Run the small flume ``name`` with ``fricoll run`` and stop it with SIGTERM once its
-    solver is past 1.3 s (frames every 1/24 s; it stops a frame or two later); return its
+    solver is past 1.0 s (frames every 1/24 s; it stops a few frames later); return its
     OUT."""
     scene, out = root / f"{name}.toml", root / "out"
     scene.write_text(scene_to_toml(parse_scene(_small(name), source="s.toml")))
@@ -271,7 +271,7 @@ def _stopped(foam: FoamEnvironment, root: Path, name: str, parallel: int = 1) ->
         while time.monotonic() < deadline and proc.poll() is None:
             logs = [p for w in where for p in Path("/").glob(str(w)[1:] + "/log.interFoam")]
             times = re.findall(r"^Time = (\S+)$", logs[0].read_text(), re.M) if logs else []
-            if times and float(times[-1]) > 1.3:
+            if times and float(times[-1]) > 1.0:
                 break
             time.sleep(0.1)
         proc.send_signal(signal.SIGTERM)
@@ -290,7 +290,9 @@ def _compare(
 ) -> None:
     """A resumed run against the same scene run without a stop (serial: the frames before
     the stop are the same to the last digit; on two processes they are not)."""
-    assert resumed["completed"] and 1.25 <= resumed["resumed_from_s"] < 1.5
+    # stopped after 1.0 s; on a busy machine (mpirun's output comes in blocks) it may run on
+    # for a while before the signal stops it, but not to its end (it would not be kept)
+    assert resumed["completed"] and 0.95 <= resumed["resumed_from_s"] < 2.5 - 1e-9
     assert whole["resumed_from_s"] is None
     assert resumed["simulated_time_s"] == pytest.approx(2.5, rel=1e-9)
     assert abs(resumed["mass_rel_error"]) < 1e-6
