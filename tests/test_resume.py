@@ -297,7 +297,10 @@ def _compare(
     assert resumed["simulated_time_s"] == pytest.approx(2.5, rel=1e-9)
     assert abs(resumed["mass_rel_error"]) < 1e-6
     # interFoam's restart is not bit for bit; the surge stays within a frame of the other
-    assert resumed["time_steps"] == pytest.approx(whole["time_steps"], rel=0.02)
+    # (on two processes the decomposed solvers take their own steps: 2.6 % fewer on the
+    # shipped flume, docs/benchmarks.md)
+    steps_rel = 0.02 if serial else 0.05
+    assert resumed["time_steps"] == pytest.approx(whole["time_steps"], rel=steps_rel)
     for a, b in zip(resumed["front_arrival_s"], whole["front_arrival_s"], strict=True):
         assert abs(a - b) <= 1 / 24 + 1e-9
     assert resumed["front_speed_m_s"] == pytest.approx(whole["front_speed_m_s"], rel=0.05)

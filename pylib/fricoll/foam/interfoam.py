@@ -29,7 +29,7 @@ from fricoll.core.scene import Scene
 from fricoll.foam.case import CodedSource, foam_header, write_case
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.library_cache import ensure_library
-from fricoll.foam.restart import Restart, Resume, choose, replay
+from fricoll.foam.restart import Restart, Resume, choose, frame_index, replay
 from fricoll.foam.runner import AppRun, run_app, run_solver
 
 #: a finished run is refused when alpha leaves [0, 1] by more than this, or when its Courant
@@ -197,6 +197,7 @@ def run_interfoam(
         timings["setFields_s"] = run_app(env, "setFields", case).wall_time_s
     else:
         replay(monitor, case, monitor.restart.logs)
+        _steps_of_frame(monitor, case / monitor.restart.frames[-1], notify)
     monitor.bar = progress_bar(label, monitor.end_time) if progress else None
     try:
         solve = run_solver(env, "interFoam", case, parallel, monitor, timeout_s, timings)
@@ -220,6 +221,25 @@ def run_interfoam(
             solve.tail,
         )
     return solve, compiled
+
+
+def _steps_of_frame(
+    monitor: InterMonitor, frame: Path, notify: Callable[[str], None] | None
+) -> None:
+    """The steps before the restart are the frame's ``index``: a kept log can end before its
+    last frame (a parallel run's last output lost when it was stopped); the history then has
+    a gap, which is said."""
+    index = frame_index(frame)
+    if index is None or index == monitor.steps:
+        return
+    if notify is not None:
+        last = monitor.times[-1] if monitor.times else 0.0
+        notify(
+            f"--resume: the kept log has {monitor.steps} time steps up to t = {last:g} s, the "
+            f"frame {frame.name} was written after {index}: the step count is the frame's, the "
+            f"history has no entries from {last:g} to {frame.name} s"
+        )
+    monitor.steps = index
 
 
 def _bring_in(case: Path, resume: Resume, notify: Callable[[str], None] | None) -> Restart:

@@ -402,6 +402,19 @@ def replay(monitor: Callable[[str], str | None], case: Path, logs: Sequence[str]
     return n
 
 
+_INDEX = re.compile(r"^index\s+(\d+)\s*;", re.M)
+
+
+def frame_index(frame: Path) -> int | None:
+    """The time steps taken up to a frame: ``index`` of its ``uniform/time`` (OpenFOAM counts
+    on across restarts); None when it has none."""
+    try:
+        m = _INDEX.search((frame / "uniform" / "time").read_text(errors="replace"))
+    except OSError:
+        return None
+    return int(m.group(1)) if m else None
+
+
 def kept_entries(resume: Resume) -> list[str]:
     """The entries of ``OUT/failed`` (``<stamp>[-k]``), newest first."""
     if resume.failed_fd is None:

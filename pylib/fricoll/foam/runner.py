@@ -11,6 +11,7 @@ tail; the case is left as it is. Ctrl-C stops the application, waits for it, and
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import signal
@@ -22,6 +23,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from fricoll.base import safefs
 from fricoll.base.errors import SolverError
@@ -127,6 +129,7 @@ def run_app(
             proc.wait()
         except KeyboardInterrupt:
             _stop(proc)
+            _drain(proc, fh)  # what the solver wrote before it stopped, into its log
             raise
         finally:
             if timer is not None:
@@ -182,6 +185,19 @@ def run_solver(
             launcher=("mpirun", "-np", str(parallel)),
         )
     return run_app(env, app, case, monitor=monitor, timeout_s=timeout_s)
+
+
+def _drain(proc: subprocess.Popen, fh: Any) -> None:
+    """Write what is left in the stopped application's output pipe to its log, without
+    waiting for more (mpirun forwards its ranks' output in blocks: the last steps before a
+    stop are still in the pipe)."""
+    if proc.stdout is None:
+        return
+    with contextlib.suppress(OSError, ValueError):
+        fd = proc.stdout.fileno()
+        os.set_blocking(fd, False)
+        while chunk := os.read(fd, 1 << 16):
+            fh.write(chunk.decode(errors="replace"))
 
 
 def _stop(proc: subprocess.Popen) -> None:
