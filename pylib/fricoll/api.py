@@ -445,26 +445,23 @@ def _preload_figures() -> None:
 
 def _resume_hint(sc: Scene, kept: Path) -> str | None:
     """For a scenario whose kept case wrote a frame after t = 0: how to continue it."""
-    if not sc.scenario.active:
-        return None
+    from fricoll.foam.fields import time_dirs
+
     with contextlib.suppress(OSError):
-        for entry in kept.iterdir():
-            with contextlib.suppress(ValueError):
-                if float(entry.name) > 0:
-                    return (
-                        "continue it from its last written frame: the same command with "
-                        "--resume (fricoll.run(..., resume=True))"
-                    )
+        if sc.scenario.active and any(t > 0 for t, _ in time_dirs(kept)):
+            return (
+                "continue it from its last written frame: the same command with --resume "
+                "(fricoll.run(..., resume=True))"
+            )
     return None
 
 
 def _resume(results: ResultsDir) -> Any:
     """``out/failed``, opened for a resumed run (the caller closes ``failed_fd``), and the
-    owners its kept files may have."""
+    owners its kept files may have (those of the results folder's own files)."""
     from fricoll.foam.restart import Resume
 
-    owners = {0, os.geteuid()} | ({results.owner[0]} if results.owner else set())
-    return Resume(results.out / "failed", results.open_failed(), frozenset(owners))
+    return Resume(results.out / "failed", results.open_failed(), frozenset(results.allowed_uids()))
 
 
 def _say(notify: Callable[[str], None] | None, message: str) -> None:

@@ -110,12 +110,12 @@ class ResultsDir:
     def __exit__(self, *exc: object) -> None:
         self._close()
 
-    def _allowed(self) -> set[int]:
+    def allowed_uids(self) -> set[int]:
         """The owners ``out`` and what fricoll reads back from it may have: us, ``owner``."""
         return {os.geteuid()} | ({self.owner[0]} if self.owner else set())
 
     def _open_out(self) -> None:
-        allowed = self._allowed()
+        allowed = self.allowed_uids()
         try:
             st = os.stat(self.out)
         except FileNotFoundError:
@@ -277,7 +277,7 @@ class ResultsDir:
     def _read_json(self, dir_fd: int, name: str) -> object:
         """The JSON of ``name`` in ``dir_fd``, a regular file of ours or ``owner``'s (not
         followed, one link), None if it is not that or does not parse."""
-        fd, _why = safefs.open_regular(dir_fd, name, self._allowed())
+        fd, _why = safefs.open_regular(dir_fd, name, self.allowed_uids())
         if fd is None:
             return None
         with os.fdopen(fd, "rb") as fh:
@@ -383,7 +383,7 @@ def rescue_attempt(
         except OSError:
             return None
         try:
-            if os.fstat(afd).st_uid not in rd._allowed():
+            if os.fstat(afd).st_uid not in rd.allowed_uids():
                 return None
             if _exists(afd, JOURNAL):  # complete, killed while publishing: finish that
                 try:

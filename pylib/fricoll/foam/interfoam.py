@@ -29,7 +29,14 @@ from fricoll.core.scene import Scene
 from fricoll.foam.case import CodedSource, foam_header, write_case
 from fricoll.foam.environment import FoamEnvironment
 from fricoll.foam.library_cache import ensure_library
-from fricoll.foam.restart import Restart, Resume, choose, frame_index, replay
+from fricoll.foam.restart import (
+    Restart,
+    Resume,
+    choose,
+    frame_index,
+    replay,
+    start_from_latest,
+)
 from fricoll.foam.runner import AppRun, run_app, run_solver
 
 #: a finished run is refused when alpha leaves [0, 1] by more than this, or when its Courant
@@ -245,10 +252,7 @@ def _steps_of_frame(
 def _bring_in(case: Path, resume: Resume, notify: Callable[[str], None] | None) -> Restart:
     """The kept frames into the written ``case`` (root's, not yet handed over), which then
     starts from its latest time."""
-    control = case / "system" / "controlDict"
-    text = control.read_text()
-    control.write_text(re.sub(r"^startFrom\s+\w+\s*;", "startFrom       latestTime;", text,
-                              count=1, flags=re.M))  # fmt: skip
+    start_from_latest(case)
     restart = choose(resume, case, notify)
     if notify is not None:
         notify(f"--resume: continuing the run kept at {restart.kept} from t = {restart.time:g} s")

@@ -60,6 +60,7 @@ _NOT_TEXT = re.compile(rb"[^\t\n\v\f\r\x20-\x7e]")
 _TYPE = re.compile(r"\btype\s+([^\s;]+)\s*;")
 _CODE_WORD = re.compile(r"(?<![A-Za-z0-9_])code[A-Za-z0-9_]*")
 _START_FROM = re.compile(rb"^startFrom\s+\w+\s*;", re.M)
+LATEST_TIME = b"startFrom       latestTime;"
 _TIME_LINE = re.compile(r"^Time = (\S+)$")
 _COURANT_LINE = re.compile(r"^Courant Number mean:")
 
@@ -226,7 +227,13 @@ def check_frame(
 
 
 def _normalised(name: str, raw: bytes) -> bytes:
-    return _START_FROM.sub(b"startFrom latestTime;", raw) if name == "controlDict" else raw
+    return _START_FROM.sub(LATEST_TIME, raw) if name == "controlDict" else raw
+
+
+def start_from_latest(case: Path) -> None:
+    """Make ``case`` (root's, before the hand-over) start from its latest time folder."""
+    control = case / "system" / "controlDict"
+    control.write_bytes(_START_FROM.sub(LATEST_TIME, control.read_bytes(), count=1))
 
 
 def case_difference(kept: KeptCase, fresh: Path) -> str | None:
@@ -328,7 +335,7 @@ def _restore(
     """restore's copies and checks, into the open ``case_fd``."""
     skipped = [f"{n}/{e}" for _, n in frames for e in kept.copy(n, case_fd, n)]
     left: list[str] = []
-    restart = None
+    time = None
     for t, name in reversed(frames):
         try:
             check_frame(case / name, types, shown=kept.path / name)
@@ -336,9 +343,9 @@ def _restore(
             left.append(f"{name}: {exc}")
             shutil.rmtree(case / name)
             continue
-        restart = Restart(kept.path, t, tuple(n for s, n in frames if s <= t), (), ())
+        time = t
         break
-    if restart is None:
+    if time is None:
         raise FricollError(
             f"--resume: the run kept at {kept.path} wrote no complete frame after t = 0 "
             f"({'; '.join(left) or 'no time folders'}): nothing to continue from"
@@ -364,14 +371,15 @@ def _restore(
         data = kept.read(name)
         if data is None:
             raise FricollError(f"--resume: {kept.path / name}: not a regular file")
-        text = cut_log(data.decode(errors="replace"), restart.time)
+        text = cut_log(data.decode(errors="replace"), time)
         safefs.write_atomic(case_fd, f"{SOLVER_LOG}.{k}", text.encode())
     if notify is not None:
         for entry in left:
             notify(f"--resume: left out the frame {entry}")
         for entry in skipped:
             notify(f"--resume: not copied from the kept case: {entry}")
-    return Restart(kept.path, restart.time, restart.frames, logs, tuple(left))
+    names = tuple(n for t, n in frames if t <= time)
+    return Restart(kept.path, time, names, logs, tuple(left))
 
 
 def cut_log(text: str, time: float) -> str:
@@ -390,15 +398,16 @@ def cut_log(text: str, time: float) -> str:
 
 
 def replay(monitor: Callable[[str], str | None], case: Path, logs: Sequence[str]) -> int:
-    """Feed the earlier logs (``log.interFoam.<k>`` in ``case``, as bring_in wrote them) to the
+    """Feed the earlier logs (``log.interFoam.<k>`` in ``case``, as restore wrote them) to the
     monitor, oldest first; FricollError if the monitor finds them diverged. Returns the lines."""
     n = 0
     for k in range(len(logs)):
         path = case / f"{SOLVER_LOG}.{k}"
-        for line in path.read_text(errors="replace").splitlines():
-            n += 1
+        lines = path.read_text(errors="replace").splitlines()
+        for i, line in enumerate(lines, 1):
             if (cause := monitor(line)) is not None:
-                raise FricollError(f"--resume: {path} line {n}: the kept run had {cause}")
+                raise FricollError(f"--resume: {path} line {i}: the kept run had {cause}")
+        n += len(lines)
     return n
 
 
