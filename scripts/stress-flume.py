@@ -15,7 +15,8 @@ base:
 
 * mesh (``mesh-*``): ``[scenario] cell_height`` h_g/32 and h_g/128 at the base's cell_size
   (0.52 m), and ``cell_size`` 1.04 m and 0.26 m (the shipped mesh) at the base's
-  cell_height: the front speed and the runout against each direction's cell size, with
+  cell_height, and 0.13 m (``mesh-along-0.13``, ``--only``: four times the shipped mesh's
+  cost): the front speed and the runout against each direction's cell size, with
   Richardson's extrapolation over each series of three. Every run takes the pressure
   correctors of fricoll.foam.flume.pressure_correctors (16 on the base, 4 on h_g/32, 68 on
   h_g/128, 24 on 1.04 m, 8 on 0.26 m); h_g/128 is not in the default sweep (``--only``: at
@@ -147,10 +148,10 @@ def specs() -> list[Spec]:
     for name, factor in (("double", 2.0), ("quadruple", 4.0)):  # is the rule's 4 enough there?
         s.append(Spec(f"correctors-{name}-hg32", "correctors", f"{name} the rule's, h_g/32",
                       base_mesh(H_G / 32), corrector_factor=factor))  # fmt: skip
-    for along in (40.0, 10.0):
+    for along in (40.0, 10.0, 5.0):  # 0.13 m: four times the shipped mesh's cost, --only
         mesh = base_mesh(along=along)
         size = f"{mesh['cell_size']:.2f}"
-        s.append(Spec(f"mesh-along-{size}", "cell_size", f"{size} m", mesh))
+        s.append(Spec(f"mesh-along-{size}", "cell_size", f"{size} m", mesh, heavy=along == 5.0))
     for co in (0.25, 0.9):
         s.append(Spec(f"max_courant-{co}", "max_courant", str(co), {"max_courant": co}))
     for name, factor in (("half", 0.5), ("double", 2.0)):
@@ -301,6 +302,7 @@ def convergence(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     series = {
         "cell_height (cell_size 0.52 m)": ["mesh-height-hg32", "default", "mesh-height-hg128"],
         "cell_size (cell_height h_g/64)": ["mesh-along-1.04", "default", "mesh-along-0.26"],
+        "cell_size, finer (cell_height h_g/64)": ["default", "mesh-along-0.26", "mesh-along-0.13"],
     }
     out = []
     for name, ids in series.items():
@@ -308,7 +310,7 @@ def convergence(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         if not all(r and r["outcome"] == "ok" for r in got):
             continue
         entry: dict[str, Any] = {"series": name, "ids": ids}
-        for key in ("front_speed_m_s", "runout_m", "speed_66_90_m_s", "peak_66_m"):
+        for key in ("front_speed_m_s", "runout_m", "runout_body_m", "speed_66_90_m_s", "peak_66_m"):
             v = [val(r, key) for r in got if r]
             order, ext = richardson(*v) or (math.nan, math.nan)
             entry[key] = {"values": v, "extrapolated": ext, "order": order}
@@ -359,7 +361,7 @@ def convergence_table(conv: list[dict[str, Any]]) -> str:
         "|---|---|---:|---:|---:|---:|---:|",
     ]
     for e in conv:
-        for key in ("front_speed_m_s", "runout_m", "speed_66_90_m_s", "peak_66_m"):
+        for key in ("front_speed_m_s", "runout_m", "runout_body_m", "speed_66_90_m_s", "peak_66_m"):
             q = e[key]
             cells = [f"{x:.3f}" for x in q["values"]]
             # an order below MIN_ORDER is not the asymptotic range: no extrapolation

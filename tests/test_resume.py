@@ -255,10 +255,13 @@ def test_resume_is_refused_for_a_steady_run_before_anything_runs(tmp_path: Path)
 # -- real runs --------------------------------------------------------------------------------
 
 
-def _stopped(foam: FoamEnvironment, root: Path, name: str, parallel: int = 1) -> Path:
-    """Run the small flume ``name`` with ``fricoll run`` and stop it with SIGTERM once its
+def _stopped(
+    foam: FoamEnvironment, root: Path, name: str, parallel: int = 1, sig: int = signal.SIGTERM
+) -> Path:
+    """Run the small flume ``name`` with ``fricoll run`` and stop it with ``sig`` once its
     solver is past 1.0 s (frames every 1/24 s; it stops a few frames later); return its
-    OUT."""
+    OUT. SIGKILL: only fricoll's process is killed (as the OOM killer would); its solver,
+    in a session of its own, ends at its next write into the closed pipe."""
     scene, out = root / f"{name}.toml", root / "out"
     scene.write_text(scene_to_toml(parse_scene(_small(name), source="s.toml")))
     cmd = [sys.executable, "-m", "fricoll.cli", "run", str(scene), "--out", str(out), "--quiet",
@@ -274,15 +277,36 @@ def _stopped(foam: FoamEnvironment, root: Path, name: str, parallel: int = 1) ->
             if times and float(times[-1]) > 1.0:
                 break
             time.sleep(0.1)
-        proc.send_signal(signal.SIGTERM)
+        proc.send_signal(sig)
         _, err = proc.communicate(timeout=300)
     finally:
         if proc.poll() is None:
             proc.kill()
+    if sig == signal.SIGKILL:
+        assert proc.returncode == -signal.SIGKILL and not (out / "failed").exists()
+        deadline = time.monotonic() + 120
+        while _solver_running(name) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not _solver_running(name)
+        return out
     assert proc.returncode == 128 + signal.SIGTERM, err  # the shell's code of a SIGTERM
     assert "interrupted by SIGTERM" in err and "case kept at" in err
     assert "the same command with --resume" in err  # the way on, said when it stops
     return out
+
+
+def _solver_running(name: str) -> bool:
+    """Whether an interFoam or mpirun process of the case ``name`` is still running."""
+    for status in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            argv = status.read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if any(a.endswith((b"interFoam", b"mpirun")) for a in argv[:3]) and any(
+            f"/{name}-".encode() in a or f"/{name}/".encode() in a for a in argv
+        ):
+            return True
+    return False
 
 
 def _compare(
@@ -356,6 +380,35 @@ def test_a_parallel_run_stopped_is_reconstructed_and_resumes_on_two_processes(
               parallel=2)  # fmt: skip
     assert res.summary["parallel"] == 2
     _compare(res.summary, uninterrupted[0], out, uninterrupted[1], serial=False)
+
+
+@pytest.mark.openfoam
+def test_a_parallel_run_killed_is_reconstructed_when_rescued_and_resumes(
+    foam: FoamEnvironment, tmp_path: Path, uninterrupted: tuple[dict[str, Any], Path]
+) -> None:
+    """fricoll's process SIGKILLed (no way out: its frames are in processor*/ only): the next
+    run rescues the case, reconstructing them as the solver account, and --resume goes on."""
+    if foam.account is None:
+        pytest.skip("the rescue of a killed run's work case is the solver account's (as root)")
+    name = "flume-resume-killed"
+    out = _stopped(foam, tmp_path, name, parallel=2, sig=signal.SIGKILL)
+    notes: list[str] = []
+    res = run(_small(name), out, env=foam, plot=False, resume=True, parallel=2,
+              notify=notes.append)  # fmt: skip
+    (kept,) = (out / "failed").iterdir()
+    assert kept.name.endswith("-killed")
+    error = (kept / "error.txt").read_text()
+    assert "reconstructed out of processor*/" in error or "reconstructPar -newTimes" in error
+    frames = sorted(float(p.name) for p in (kept / "case").iterdir()
+                    if re.fullmatch(r"[0-9.]+", p.name) and float(p.name) > 0)  # fmt: skip
+    parts = sorted(float(p.name) for p in (kept / "case" / "processor0").iterdir()
+                   if re.fullmatch(r"[0-9.]+", p.name) and float(p.name) > 0)  # fmt: skip
+    assert frames and frames[-1] >= 1.0  # the run was past 1.0 s when it was killed
+    assert frames[-1] >= parts[-2]  # every frame but one cut short by the kill, reconstructed
+    s = res.summary
+    assert s["resumed_from_case"] == str(kept / "case")
+    assert s["resumed_from_s"] == pytest.approx(frames[-1], rel=1e-12)
+    _compare(s, uninterrupted[0], out, uninterrupted[1], serial=False)
 
 
 @pytest.mark.openfoam

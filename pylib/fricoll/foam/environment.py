@@ -50,6 +50,7 @@ import pwd
 import re
 import shutil
 import stat
+import subprocess
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -67,6 +68,7 @@ ENV_PROGRAM = "/usr/bin/env"
 ROOT_ENV = {"PATH": "/usr/sbin:/usr/bin:/sbin:/bin", "LANG": "C.UTF-8", "LC_ALL": "C.UTF-8"}
 OWNER_FILE = "owner.json"
 STALE_UNOWNED_S = 3600.0  #: a work folder without a readable owner.json is stale after this
+RECONSTRUCT_TIMEOUT_S = 1800.0  #: reconstructPar of a killed parallel run's frames, at most
 _LABEL = re.compile(r"[^A-Za-z0-9._-]")
 
 
@@ -170,6 +172,7 @@ class FoamEnvironment:
         except OSError:
             return None
         started = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
+        rebuilt = self._reconstruct(case)
 
         def fill(attempt_fd: int) -> str:
             with contextlib.suppress(OSError):  # e.g. a full disk: error.txt still says why
@@ -179,10 +182,40 @@ class FoamEnvironment:
             return (
                 f"the run's process (pid {owner.pid}) ended before it finished (SIGKILL, a "
                 f"crash or the machine's end); its case was copied out of the solver's work "
-                f"folder by fricoll (pid {os.getpid()}) on {started}"
+                f"folder by fricoll (pid {os.getpid()}) on {started}{rebuilt}"
             )
 
         return results_dir.rescue_attempt(owner.rescue_to, owner.rescue_owner, fill)
+
+    def _reconstruct(self, case: Path) -> str:
+        """A killed parallel run's frames are in ``case/processor*/`` only (it had no way out
+        to reconstruct them): ``reconstructPar -newTimes`` as the solver account, in its own
+        case, before the case is copied out, so that ``--resume`` can continue from them. A
+        frame cut short by the kill fails to reconstruct and is left in processor*/; returns
+        what happened, for ``error.txt`` ("" when the case was not decomposed)."""
+        try:  # lstat only: what runs in the case runs as the account
+            parts = os.lstat(case / "processor0").st_mode
+            decomposed = os.lstat(case / "system" / "decomposeParDict").st_mode
+        except OSError:
+            return ""
+        if not (stat.S_ISDIR(parts) and stat.S_ISREG(decomposed)):
+            return ""
+        cmd = self.command(["reconstructPar", "-case", str(case), "-newTimes"], cwd=case)
+        try:
+            done = subprocess.run(
+                cmd, cwd="/", env=self.popen_env(), stdin=subprocess.DEVNULL,
+                capture_output=True, text=True, errors="replace", timeout=RECONSTRUCT_TIMEOUT_S,
+            )  # fmt: skip
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            return f"; reconstructPar of its processor*/ frames did not run: {exc}"
+        if done.returncode == 0:
+            return "; its frames were reconstructed out of processor*/ (reconstructPar -newTimes)"
+        tail = " | ".join((done.stdout + done.stderr).strip().splitlines()[-4:])
+        return (
+            f"; reconstructPar -newTimes of its processor*/ frames ended with code "
+            f"{done.returncode} (a frame cut short by the kill; the frames before it are "
+            f"reconstructed): {tail}"
+        )
 
     def _allowed(self) -> set[int]:
         """The owners of what is copied out of a case: root, us, the solver account."""

@@ -127,8 +127,18 @@ class KeptCase:
         finally:
             os.close(fd)
 
-    def entries(self) -> list[str]:
-        return sorted(os.listdir(self.fd))
+    def entries(self, rel: str = "") -> list[str]:
+        """The names in the case's folder ``rel`` (its top when ""; [] when it is none)."""
+        if not rel:
+            return sorted(os.listdir(self.fd))
+        try:
+            fd = safefs.open_subdir(self.fd, rel)
+        except OSError:
+            return []
+        try:
+            return sorted(os.listdir(fd))
+        finally:
+            os.close(fd)
 
     def is_dir(self, name: str) -> bool:
         try:
@@ -278,17 +288,29 @@ def kept_logs(names: Iterable[str]) -> tuple[str, ...]:
     return tuple(logs)
 
 
-def _time_names(kept: KeptCase) -> list[tuple[float, str]]:
-    """The kept case's time folders after 0, in time order."""
+def _time_names(kept: KeptCase, rel: str = "") -> list[tuple[float, str]]:
+    """The time folders after 0 of the kept case (of its folder ``rel``), in time order."""
     out = []
-    for name in kept.entries():
+    for name in kept.entries(rel):
         try:
             t = float(name)
         except ValueError:
             continue
-        if t > 0 and math.isfinite(t) and kept.is_dir(name):
+        if t > 0 and math.isfinite(t) and kept.is_dir(f"{rel}/{name}" if rel else name):
             out.append((t, name))
     return sorted(out)
+
+
+def _decomposed_only(kept: KeptCase, frames: list[tuple[float, str]]) -> str | None:
+    """The newest frame of the kept case's ``processor0/`` when it is later than its own
+    newest (a parallel run killed with no way to reconstruct them: fricoll's rescue of a
+    killed run reconstructs them, a run without the solver account leaves them), else None."""
+    if not kept.is_dir("processor0"):
+        return None
+    parts = _time_names(kept, "processor0")
+    if parts and (not frames or parts[-1][0] > frames[-1][0]):
+        return parts[-1][1]
+    return None
 
 
 def restore(kept: KeptCase, case: Path, notify: Callable[[str], None] | None = None) -> Restart:
@@ -304,12 +326,22 @@ def restore(kept: KeptCase, case: Path, notify: Callable[[str], None] | None = N
             "the scene it ran, or without --resume"
         )
     frames = _time_names(kept)
-    if not frames and any(n.startswith("processor") for n in kept.entries()):
-        raise FricollError(
-            f"--resume: the frames of the run kept at {kept.path} are only in its processor*/ "
-            "folders (a parallel run killed before fricoll reconstructed them): run "
-            f"reconstructPar in {kept.path} by hand, then --resume"
-        )
+    later = _decomposed_only(kept, frames)
+    if later is not None:
+        how = (f"run `reconstructPar -newTimes` in {kept.path} (OpenFOAM's environment "
+               "sourced), then --resume again")  # fmt: skip
+        if not frames:
+            raise FricollError(
+                f"--resume: the frames of the run kept at {kept.path} are only in its "
+                f"processor*/ folders (up to {later} s; a parallel run killed before they "
+                f"were reconstructed): {how}"
+            )
+        if notify is not None:
+            notify(
+                f"--resume: the kept run has frames up to {later} s in its processor*/ "
+                f"folders, later than its newest reconstructed {frames[-1][1]} s (a frame cut "
+                f"short by a kill is not reconstructed); to continue from those: {how}"
+            )
     types = allowed_types(case)
     case_fd = safefs.open_dir(case)
     try:
