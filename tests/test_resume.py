@@ -40,6 +40,7 @@ from fricoll.foam.restart import (
     kept_logs,
     restore,
 )
+from fricoll.foam.surge import plan_uniform
 
 REPO = Path(__file__).resolve().parents[1]
 SCENE = REPO / "scenes" / "usgs-flume.toml"
@@ -256,14 +257,22 @@ def test_resume_is_refused_for_a_steady_run_before_anything_runs(tmp_path: Path)
 
 
 def _stopped(
-    foam: FoamEnvironment, root: Path, name: str, parallel: int = 1, sig: int = signal.SIGTERM
+    foam: FoamEnvironment,
+    root: Path,
+    name: str,
+    parallel: int = 1,
+    sig: int = signal.SIGTERM,
+    data: dict | None = None,
+    past: float = 1.0,
 ) -> Path:
-    """Run the small flume ``name`` with ``fricoll run`` and stop it with ``sig`` once its
-    solver is past 1.0 s (frames every 1/24 s; it stops a few frames later); return its
-    OUT. SIGKILL: only fricoll's process is killed (as the OOM killer would); its solver,
-    in a session of its own, ends at its next write into the closed pipe."""
+    """Run the scene ``data`` (default: the small flume) named ``name`` with ``fricoll run``
+    and stop it with ``sig`` once its solver is past ``past`` s (the flume's frames every
+    1/24 s; it stops a few frames later); return its OUT. SIGKILL: only fricoll's process is
+    killed (as the OOM killer would); its solver, in a session of its own, ends at its next
+    write into the closed pipe."""
     scene, out = root / f"{name}.toml", root / "out"
-    scene.write_text(scene_to_toml(parse_scene(_small(name), source="s.toml")))
+    data = _small(name) if data is None else {**data, "name": name}
+    scene.write_text(scene_to_toml(parse_scene(data, source="s.toml")))
     cmd = [sys.executable, "-m", "fricoll.cli", "run", str(scene), "--out", str(out), "--quiet",
            "--no-plot", "--parallel", str(parallel)]  # fmt: skip
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
@@ -274,7 +283,7 @@ def _stopped(
         while time.monotonic() < deadline and proc.poll() is None:
             logs = [p for w in where for p in Path("/").glob(str(w)[1:] + "/log.interFoam")]
             times = re.findall(r"^Time = (\S+)$", logs[0].read_text(), re.M) if logs else []
-            if times and float(times[-1]) > 1.0:
+            if times and float(times[-1]) > past:
                 break
             time.sleep(0.1)
         proc.send_signal(sig)
@@ -409,6 +418,34 @@ def test_a_parallel_run_killed_is_reconstructed_when_rescued_and_resumes(
     assert s["resumed_from_case"] == str(kept / "case")
     assert s["resumed_from_s"] == pytest.approx(frames[-1], rel=1e-12)
     _compare(s, uninterrupted[0], out, uninterrupted[1], serial=False)
+
+
+@pytest.mark.openfoam
+def test_a_uniform_channel_stopped_resumes_and_settles_to_the_analytic_core(
+    foam: FoamEnvironment, tmp_path: Path
+) -> None:
+    """The uniform free-surface scenario (mu(I), 60 cells across the depth) stopped by
+    SIGTERM a third of the way and resumed: it settles as an uninterrupted run must (issue 8:
+    the discharge within 1 %, the profile within 2 %), its history is of the whole run."""
+    data = tomllib.loads((REPO / "scenes" / "sedfoam-avalanche-mu-i.toml").read_text())
+    data["scenario"] = {"kind": "uniform", "cells_depth": 60}
+    plan = plan_uniform(parse_scene({**data, "name": "u"}, source="s.toml"))
+    end = plan.end_time
+    name = "uniform-resume"
+    out = _stopped(foam, tmp_path, name, data=data, past=end / 3)
+    (kept,) = (out / "failed").iterdir()
+    res = run(parse_scene({**data, "name": name}, source="s.toml"), out, env=foam, plot=False,
+              resume=True)  # fmt: skip
+    s = res.summary
+    assert s["resumed_from_case"] == str(kept / "case")
+    assert end / 3 - 1.01 * plan.write_interval <= s["resumed_from_s"] < end * (1 - 1e-9)
+    assert s["completed"] and s["simulated_time_s"] == pytest.approx(end, rel=1e-9)
+    assert abs(s["discharge_rel_error"]) < 0.01
+    assert s["profile_max_rel_error_interior"] < 0.02
+    assert abs(s["mass_rel_error"]) < 1e-6 and abs(s["discharge_drift_last_tenth"]) < 1e-3
+    hist = pd.read_csv(out / "history.csv")
+    assert len(hist) == s["time_steps"] and hist["t_s"].iloc[0] < s["resumed_from_s"] / 10
+    assert np.all(np.diff(hist["t_s"]) > 0)  # the kept steps, then the resumed ones, once
 
 
 @pytest.mark.openfoam
