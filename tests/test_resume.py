@@ -221,6 +221,39 @@ def test_restore_takes_the_last_complete_frame_and_cuts_the_log_there(tmp_path: 
     assert (fresh / "postProcessing" / "gauges" / "0" / "alpha.suspension").is_file()
 
 
+def test_frames_only_in_processor_folders_are_reconstructed_or_named(tmp_path: Path) -> None:
+    """A parallel run killed outright: frames 0.1 in the case, 0.1 and 0.2 in processor*/.
+    Without a way to reconstruct them --resume says how and continues from 0.1; with one
+    (a run without the solver account: reconstructPar in its own kept case) it continues
+    from what it reconstructed; with only processor frames and no way, it is refused."""
+    scene = parse_scene(_small("flume-resume"), source="s.toml")
+    kept_case, resume = _kept(tmp_path, scene)
+    _frame(kept_case, "0.1")
+    for k in (0, 1):
+        for name in ("0.1", "0.2"):
+            _frame(kept_case / f"processor{k}", name)
+    notes: list[str] = []
+    restart = choose(resume, _fresh(tmp_path / "a", scene), notes.append)
+    assert restart.time == 0.1
+    assert any("frames up to 0.2 s in its processor*/" in n and "reconstructPar -newTimes" in n
+               for n in notes)  # fmt: skip
+    asked: list[Path] = []
+
+    def reconstruct(path: Path) -> str | None:  # what reconstructPar -newTimes leaves
+        asked.append(path)
+        _frame(path, "0.2")
+        return None
+
+    notes.clear()
+    restart = choose(resume, _fresh(tmp_path / "b", scene), notes.append, reconstruct)
+    assert asked == [kept_case] and restart.time == 0.2 and restart.frames == ("0.1", "0.2")
+    assert any("reconstructed the frames of" in n for n in notes)
+    shutil.rmtree(kept_case / "0.1")
+    shutil.rmtree(kept_case / "0.2")
+    with pytest.raises(FricollError, match=r"only in its processor\*/ folders \(up to 0\.2 s"):
+        choose(resume, _fresh(tmp_path / "c", scene))
+
+
 def test_restore_follows_no_link_of_the_kept_case(tmp_path: Path) -> None:
     """Links planted in a kept case (to a secret of root's): a frame's field, the log, a whole
     frame, the case itself. Nothing is read through them: a frame with a linked field is

@@ -172,7 +172,12 @@ class FoamEnvironment:
         except OSError:
             return None
         started = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
-        rebuilt = self._reconstruct(case)
+        why = self.reconstruct_frames(case)  # before the copy: the frames out of processor*/
+        rebuilt = f"; {why}" if why else ""
+        if not why and stat.S_ISDIR(_lstat_mode(case / "processor0")):
+            rebuilt = (
+                "; its frames were reconstructed out of processor*/ (reconstructPar -newTimes)"
+            )
 
         def fill(attempt_fd: int) -> str:
             with contextlib.suppress(OSError):  # e.g. a full disk: error.txt still says why
@@ -187,34 +192,31 @@ class FoamEnvironment:
 
         return results_dir.rescue_attempt(owner.rescue_to, owner.rescue_owner, fill)
 
-    def _reconstruct(self, case: Path) -> str:
-        """A killed parallel run's frames are in ``case/processor*/`` only (it had no way out
-        to reconstruct them): ``reconstructPar -newTimes`` as the solver account, in its own
-        case, before the case is copied out, so that ``--resume`` can continue from them. A
-        frame cut short by the kill fails to reconstruct and is left in processor*/; returns
-        what happened, for ``error.txt`` ("" when the case was not decomposed)."""
-        try:  # lstat only: what runs in the case runs as the account
-            parts = os.lstat(case / "processor0").st_mode
-            decomposed = os.lstat(case / "system" / "decomposeParDict").st_mode
-        except OSError:
-            return ""
-        if not (stat.S_ISDIR(parts) and stat.S_ISREG(decomposed)):
-            return ""
+    def reconstruct_frames(self, case: Path) -> str | None:
+        """``reconstructPar -newTimes`` in the decomposed ``case`` (processor0/ and
+        system/decomposeParDict; lstat only), run as the solver account in its own work case,
+        or by ourselves without one (then ``case`` is our own): a parallel run killed
+        outright leaves its frames in processor*/ only. None when done or not decomposed;
+        else why not all of them (a frame cut short by the kill fails it, the frames before
+        it written)."""
+        if not (stat.S_ISDIR(_lstat_mode(case / "processor0"))
+                and stat.S_ISREG(_lstat_mode(case / "system" / "decomposeParDict"))):  # fmt: skip
+            return None
         cmd = self.command(["reconstructPar", "-case", str(case), "-newTimes"], cwd=case)
         try:
             done = subprocess.run(
-                cmd, cwd="/", env=self.popen_env(), stdin=subprocess.DEVNULL,
-                capture_output=True, text=True, errors="replace", timeout=RECONSTRUCT_TIMEOUT_S,
+                cmd, cwd="/" if self.account is not None else case, env=self.popen_env(),
+                stdin=subprocess.DEVNULL, capture_output=True, text=True, errors="replace",
+                timeout=RECONSTRUCT_TIMEOUT_S,
             )  # fmt: skip
         except (OSError, subprocess.TimeoutExpired) as exc:
-            return f"; reconstructPar of its processor*/ frames did not run: {exc}"
+            return f"reconstructPar -newTimes did not run: {exc}"
         if done.returncode == 0:
-            return "; its frames were reconstructed out of processor*/ (reconstructPar -newTimes)"
+            return None
         tail = " | ".join((done.stdout + done.stderr).strip().splitlines()[-4:])
         return (
-            f"; reconstructPar -newTimes of its processor*/ frames ended with code "
-            f"{done.returncode} (a frame cut short by the kill; the frames before it are "
-            f"reconstructed): {tail}"
+            f"reconstructPar -newTimes ended with code {done.returncode} (a frame cut short "
+            f"by the kill; the frames before it are reconstructed): {tail}"
         )
 
     def _allowed(self) -> set[int]:
@@ -317,6 +319,14 @@ class _Owner:
     start: int | None  #: the process's start time (clock ticks since boot)
     rescue_to: Path | None  #: the attempt folder of its results (absolute)
     rescue_owner: tuple[int, int] | None  #: (uid, gid) of those results
+
+
+def _lstat_mode(path: Path) -> int:
+    """``path``'s mode, not following a last link; 0 when it is missing."""
+    try:
+        return os.lstat(path).st_mode
+    except OSError:
+        return 0
 
 
 def _read_owner(work: Path) -> _Owner | None:

@@ -192,7 +192,7 @@ def run_interfoam(
     shutil.copytree(case / "0.orig", case / "0")  # Allrun's restore0Dir, before the hand-over
     if resume is not None:
         t = time.perf_counter()
-        monitor.restart = _bring_in(case, resume, notify)
+        monitor.restart = _bring_in(env, case, resume, notify)
         timings["resume_s"] = time.perf_counter() - t
     env.hand_over(case)
     if on_solve is not None:
@@ -249,11 +249,15 @@ def _steps_of_frame(
     monitor.steps = index
 
 
-def _bring_in(case: Path, resume: Resume, notify: Callable[[str], None] | None) -> Restart:
+def _bring_in(
+    env: FoamEnvironment, case: Path, resume: Resume, notify: Callable[[str], None] | None
+) -> Restart:
     """The kept frames into the written ``case`` (root's, not yet handed over), which then
     starts from its latest time."""
     start_from_latest(case)
-    restart = choose(resume, case, notify)
+    # without the solver account the kept case is our own: reconstructPar there, as by hand
+    rebuild = env.reconstruct_frames if env.account is None else None
+    restart = choose(resume, case, notify, rebuild)
     if notify is not None:
         notify(f"--resume: continuing the run kept at {restart.kept} from t = {restart.time:g} s")
     return restart

@@ -65,6 +65,10 @@ _TIME_LINE = re.compile(r"^Time = (\S+)$")
 _COURANT_LINE = re.compile(r"^Courant Number mean:")
 
 
+#: reconstructs a kept case's processor*/ frames (its path); None, or why not all of them
+Reconstruct = Callable[[Path], str | None]
+
+
 class UnsafeFrame(FricollError):
     """A kept frame holds what interFoam never writes (a directive, code, a foreign patch)."""
 
@@ -313,12 +317,22 @@ def _decomposed_only(kept: KeptCase, frames: list[tuple[float, str]]) -> str | N
     return None
 
 
-def restore(kept: KeptCase, case: Path, notify: Callable[[str], None] | None = None) -> Restart:
+def restore(
+    kept: KeptCase,
+    case: Path,
+    notify: Callable[[str], None] | None = None,
+    reconstruct: Reconstruct | None = None,
+) -> Restart:
     """Bring the kept case's frames, ``postProcessing/`` and logs into ``case`` (written
     afresh from the same scene, root's, not yet handed over) and check the copies: the frames
     up to the last complete one (later ones removed), the 0/ files setFields wrote, the logs
     cut there (``log.interFoam.<k>``). FricollError when the kept case is another case or has
-    no complete frame; UnsafeFrame for a frame that holds what interFoam never writes."""
+    no complete frame; UnsafeFrame for a frame that holds what interFoam never writes.
+
+    ``reconstruct``: given where processor*/ holds later frames than the kept case itself (a
+    parallel run killed outright), called with the kept case's path to reconstruct them
+    (only where the kept case is the caller's own: a run without the solver account); it
+    returns None or why it did not reconstruct them all."""
     if (diff := case_difference(kept, case)) is not None:
         raise FricollError(
             f"--resume: the case kept at {kept.path} is not the case this scene writes "
@@ -327,6 +341,15 @@ def restore(kept: KeptCase, case: Path, notify: Callable[[str], None] | None = N
         )
     frames = _time_names(kept)
     later = _decomposed_only(kept, frames)
+    if later is not None and reconstruct is not None:
+        why = reconstruct(kept.path)
+        if notify is not None:
+            notify(
+                f"--resume: reconstructed the frames of {kept.path} out of its processor*/ "
+                f"folders (up to {later} s){'' if why is None else f'; {why}'}"
+            )
+        frames = _time_names(kept)
+        later = _decomposed_only(kept, frames) if why is None else None  # said already
     if later is not None:
         how = (f"run `reconstructPar -newTimes` in {kept.path} (OpenFOAM's environment "
                "sourced), then --resume again")  # fmt: skip
@@ -463,7 +486,12 @@ def kept_entries(resume: Resume) -> list[str]:
     return sorted(os.listdir(resume.failed_fd), reverse=True)
 
 
-def choose(resume: Resume, case: Path, notify: Callable[[str], None] | None = None) -> Restart:
+def choose(
+    resume: Resume,
+    case: Path,
+    notify: Callable[[str], None] | None = None,
+    reconstruct: Reconstruct | None = None,
+) -> Restart:
     """Restore (``restore``) the newest kept case under ``OUT/failed`` that is this scene's
     case into ``case``; FricollError naming why the newest was refused when none is."""
     entries = kept_entries(resume)
@@ -480,7 +508,7 @@ def choose(resume: Resume, case: Path, notify: Callable[[str], None] | None = No
             first = first or FricollError(f"--resume: {resume.failed / entry}: {exc}")
             continue
         try:
-            return restore(kept, case, notify)
+            return restore(kept, case, notify, reconstruct)
         except (UnsafeFrame, IncompleteFrame):
             raise
         except FricollError as exc:
