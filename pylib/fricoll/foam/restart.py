@@ -307,8 +307,8 @@ def _time_names(kept: KeptCase, rel: str = "") -> list[tuple[float, str]]:
 
 def _decomposed_only(kept: KeptCase, frames: list[tuple[float, str]]) -> str | None:
     """The newest frame of the kept case's ``processor0/`` when it is later than its own
-    newest (a parallel run killed with no way to reconstruct them: fricoll's rescue of a
-    killed run reconstructs them, a run without the solver account leaves them), else None."""
+    newest (a parallel run killed outright: as root fricoll's rescue of it reconstructs
+    them, without the solver account ``restore``'s ``reconstruct`` does), else None."""
     if not kept.is_dir("processor0"):
         return None
     parts = _time_names(kept, "processor0")
