@@ -16,9 +16,12 @@ its binary lists skipped by their lengths, the text between them without ``#`` (
 ``#codeStream``, ``#include``, ``#calc``), without ``$`` and without any word starting with
 ``code``, and every ``type`` one of the patch types the fresh case's own ``0.orig`` uses (a
 ``codedFixedValue`` patch is refused). A frame that ends early (a process killed while writing
-it) is left out and the run continues from the frame before. The earlier logs are replayed
-into the monitor (time steps, Courant number, the coded source's volume), cut at the frame the
-run continues from: a run stopped and resumed reports the whole run.
+it) is left out and the run continues from the frame before. A parallel run killed outright
+leaves its frames in ``processor*/``: as root the rescue of its work case reconstructs them
+(``FoamEnvironment.reconstruct_frames``, as the solver account), without the account
+``restore`` does in the kept case, our own; later frames left there are said. The earlier
+logs are replayed into the monitor (time steps, Courant number, the coded source's volume),
+cut at the frame the run continues from: a run stopped and resumed reports the whole run.
 
 interFoam's restart is not bit for bit the uninterrupted run: it rebuilds its state from the
 written fields (on the small flume of tests/test_resume.py the first Courant number differs in
