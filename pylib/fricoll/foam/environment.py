@@ -172,12 +172,11 @@ class FoamEnvironment:
         except OSError:
             return None
         started = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
-        why = self.reconstruct_frames(case)  # before the copy: the frames out of processor*/
-        rebuilt = f"; {why}" if why else ""
-        if not why and stat.S_ISDIR(_lstat_mode(case / "processor0")):
-            rebuilt = (
-                "; its frames were reconstructed out of processor*/ (reconstructPar -newTimes)"
-            )
+        rebuilt = ""
+        if _decomposed(case):  # before the copy: the frames out of processor*/
+            why = self.reconstruct_frames(case)
+            done = "its frames were reconstructed out of processor*/ (reconstructPar -newTimes)"
+            rebuilt = f"; {why or done}"
 
         def fill(attempt_fd: int) -> str:
             with contextlib.suppress(OSError):  # e.g. a full disk: error.txt still says why
@@ -199,8 +198,7 @@ class FoamEnvironment:
         outright leaves its frames in processor*/ only. None when done or not decomposed;
         else why not all of them (a frame cut short by the kill fails it, the frames before
         it written)."""
-        if not (stat.S_ISDIR(_lstat_mode(case / "processor0"))
-                and stat.S_ISREG(_lstat_mode(case / "system" / "decomposeParDict"))):  # fmt: skip
+        if not _decomposed(case):
             return None
         cmd = self.command(["reconstructPar", "-case", str(case), "-newTimes"], cwd=case)
         try:
@@ -321,12 +319,15 @@ class _Owner:
     rescue_owner: tuple[int, int] | None  #: (uid, gid) of those results
 
 
-def _lstat_mode(path: Path) -> int:
-    """``path``'s mode, not following a last link; 0 when it is missing."""
+def _decomposed(case: Path) -> bool:
+    """Whether ``case`` has processor0/ and system/decomposeParDict (lstat: no last link
+    followed; what runs in it runs as its owner)."""
     try:
-        return os.lstat(path).st_mode
+        parts = os.lstat(case / "processor0").st_mode
+        decomposed = os.lstat(case / "system" / "decomposeParDict").st_mode
     except OSError:
-        return 0
+        return False
+    return stat.S_ISDIR(parts) and stat.S_ISREG(decomposed)
 
 
 def _read_owner(work: Path) -> _Owner | None:
